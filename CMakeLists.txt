@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.18)
+# C is enabled on purpose: PCL's config pulls VTK, whose VTK::mpi target needs MPI::MPI_C.
+project(mhslam VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MHSLAM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(MHSLAM_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(MHSLAM_WERROR "Treat warnings as errors" OFF)
+option(MHSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Data that no one on this project made (evo/TUM trajectories, real bags, scans),
+# read in place, never copied into the repository.
+set(MHSLAM_TESTDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/testdata"
+    CACHE PATH "Folder of the shared reference test data")
+get_filename_component(MHSLAM_TESTDATA_DIR "${MHSLAM_TESTDATA_DIR}" ABSOLUTE)
+
+# Warnings for our targets only (third-party headers are SYSTEM through imported targets).
+add_library(mhslam_warnings INTERFACE)
+target_compile_options(mhslam_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
+  -Wno-deprecated-enum-enum-conversion -Wno-deprecated-anon-enum-enum-conversion>
+  $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${MHSLAM_WERROR}>>:-Werror>)
+if(MHSLAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(eval)
+add_subdirectory(apps)
+
+if(MHSLAM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(MHSLAM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

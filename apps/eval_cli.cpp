@@ -1,0 +1,152 @@
+#include "apps/eval_cli.h"
+
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/trajectory_io.h"
+#include "eval/pose_error.h"
+#include "eval/report.h"
+
+namespace mhslam::apps {
+namespace {
+
+// Flags shared by `eval ate` and `eval rpe`.
+struct CommonArgs {
+  std::string ref_path, est_path;
+  std::string ref_format = "auto", est_format = "auto";
+  std::string associate = "nearest";
+  double t_max_diff = -1.0;  // < 0: the method's default
+  double t_offset = 0.0;
+  std::string align;
+  long n_to_align = -1;
+  std::string json_path, csv_path;
+  bool quiet = false;
+  bool strict_stamps = false;
+};
+
+void AddCommonFlags(CLI::App* cmd, CommonArgs* a, const std::string& default_align) {
+  a->align = default_align;
+  const std::vector<std::string> formats = {"auto", "tum", "euroc", "kitti"};
+  cmd->add_option("GT", a->ref_path, "reference (ground-truth) trajectory file")->required();
+  cmd->add_option("EST", a->est_path, "estimated trajectory file")->required();
+  cmd->add_option("--gt-format", a->ref_format, "format of GT")->check(CLI::IsMember(formats))->capture_default_str();
+  cmd->add_option("--est-format", a->est_format, "format of EST")->check(CLI::IsMember(formats))->capture_default_str();
+  cmd->add_option("--associate", a->associate,
+                  "nearest: evo's nearest-stamp matching; one-to-one: the TUM tools' greedy matching")
+      ->check(CLI::IsMember({"nearest", "one-to-one"}))
+      ->capture_default_str();
+  cmd->add_option("--t-max-diff", a->t_max_diff,
+                  "max stamp difference in seconds (default 0.01 nearest, 0.02 one-to-one)");
+  cmd->add_option("--t-offset", a->t_offset, "seconds added to EST's stamps")->capture_default_str();
+  cmd->add_option("--align", a->align, "alignment of EST onto GT")
+      ->check(CLI::IsMember({"none", "se3", "sim3", "scale", "origin"}))
+      ->capture_default_str();
+  cmd->add_option("--n-to-align", a->n_to_align, "align with the first N pairs only (default all)");
+  cmd->add_option("--json", a->json_path, "write the result as JSON");
+  cmd->add_option("--csv", a->csv_path, "write the result as CSV");
+  cmd->add_flag("--quiet,-q", a->quiet, "do not print the table");
+  cmd->add_flag("--strict-stamps", a->strict_stamps,
+                "reject repeated stamps (default: keep the first pose of a repeated stamp, with a warning)");
+}
+
+eval::AssociationOptions AssociationFrom(const CommonArgs& a) {
+  eval::AssociationOptions o;
+  o.method = a.associate == "nearest" ? eval::AssociationMethod::kNearest : eval::AssociationMethod::kOneToOne;
+  if (a.t_max_diff >= 0.0) o.t_max_diff = a.t_max_diff;
+  o.t_offset = a.t_offset;
+  return o;
+}
+
+struct Inputs {
+  Trajectory ref, est;
+};
+
+Trajectory ReadInput(const std::string& path, const std::string& format, const CommonArgs& a) {
+  TrajectoryReadOptions options;
+  options.format = *ParseTrajectoryFormat(format);
+  options.duplicates = a.strict_stamps ? DuplicateStamps::kError : DuplicateStamps::kKeepFirst;
+  std::vector<std::string> warnings;
+  Trajectory traj = ReadTrajectory(path, options, &warnings);
+  for (const std::string& w : warnings) std::cerr << "mhslam: warning: " << w << "\n";
+  return traj;
+}
+
+Inputs ReadInputs(const CommonArgs& a) {
+  return {ReadInput(a.ref_path, a.ref_format, a), ReadInput(a.est_path, a.est_format, a)};
+}
+
+void WriteOutputs(const CommonArgs& a, const std::string& text, const std::string& json, const std::string& csv) {
+  if (!a.json_path.empty()) WriteFileAtomic(a.json_path, json);
+  if (!a.csv_path.empty()) WriteFileAtomic(a.csv_path, csv);
+  if (!a.quiet) std::cout << text << std::flush;
+}
+
+}  // namespace
+
+void AddEvalCommands(CLI::App& app) {
+  CLI::App* eval_cmd = app.add_subcommand("eval", "evaluate trajectories (and, later, maps)");
+  eval_cmd->require_subcommand(1);
+
+  // --- eval ate ---
+  auto ate = std::make_shared<CommonArgs>();
+  auto relation = std::make_shared<std::string>("trans_part");
+  auto save_aligned = std::make_shared<std::string>();
+  CLI::App* ate_cmd = eval_cmd->add_subcommand("ate", "absolute trajectory error (evo_ape)");
+  AddCommonFlags(ate_cmd, ate.get(), "se3");
+  ate_cmd->add_option("--pose-relation,-r", *relation, "error of a pose pair")
+      ->check(CLI::IsMember({"trans_part", "angle_deg", "angle_rad", "rot_part", "full"}))
+      ->capture_default_str();
+  ate_cmd->add_option("--save-aligned", *save_aligned, "write the associated, aligned EST as TUM");
+  ate_cmd->callback([ate, relation, save_aligned] {
+    const Inputs in = ReadInputs(*ate);
+    eval::AteReport report;
+    report.ref_name = ate->ref_path;
+    report.est_name = ate->est_path;
+    report.options.association = AssociationFrom(*ate);
+    report.options.alignment = *eval::ParseAlignmentMode(ate->align);
+    report.options.n_to_align = ate->n_to_align;
+    report.options.relation = *eval::ParsePoseRelation(*relation);
+    const eval::AteResult result = eval::ComputeAte(in.ref, in.est, report.options, ate->ref_path, ate->est_path);
+    report.result = &result;
+    if (!save_aligned->empty()) {
+      if (!result.est_aligned.has_stamps()) {
+        throw InputError("--save-aligned writes TUM and needs stamps; " + ate->est_path + " has none");
+      }
+      WriteTrajectory(*save_aligned, result.est_aligned, TrajectoryFormat::kTum);
+    }
+    WriteOutputs(*ate, FormatAteText(report), FormatAteJson(report), FormatAteCsv(report));
+  });
+
+  // --- eval rpe ---
+  auto rpe = std::make_shared<CommonArgs>();
+  auto rpe_opts = std::make_shared<eval::RpeOptions>();
+  auto delta_unit = std::make_shared<std::string>("f");
+  CLI::App* rpe_cmd = eval_cmd->add_subcommand("rpe", "relative pose error (evo_rpe)");
+  AddCommonFlags(rpe_cmd, rpe.get(), "none");
+  rpe_cmd->add_option("--delta", rpe_opts->delta, "distance between the poses of a pair")->capture_default_str();
+  rpe_cmd->add_option("--delta-unit", *delta_unit, "f frames, m metres of path, s seconds, d degrees, r radians")
+      ->check(CLI::IsMember({"f", "m", "s", "d", "r"}))
+      ->capture_default_str();
+  rpe_cmd->add_flag("--all-pairs", rpe_opts->all_pairs, "every start pose instead of consecutive pairs");
+  rpe_cmd->add_option("--delta-tol", rpe_opts->rel_delta_tol, "relative tolerance of --all-pairs matching")
+      ->capture_default_str();
+  rpe_cmd->callback([rpe, rpe_opts, delta_unit] {
+    const Inputs in = ReadInputs(*rpe);
+    eval::RpeReport report;
+    report.ref_name = rpe->ref_path;
+    report.est_name = rpe->est_path;
+    report.options = *rpe_opts;
+    report.options.association = AssociationFrom(*rpe);
+    report.options.alignment = *eval::ParseAlignmentMode(rpe->align);
+    report.options.n_to_align = rpe->n_to_align;
+    report.options.delta_unit = *eval::ParseDeltaUnit(*delta_unit);
+    const eval::RpeResult result = eval::ComputeRpe(in.ref, in.est, report.options, rpe->ref_path, rpe->est_path);
+    report.result = &result;
+    WriteOutputs(*rpe, FormatRpeText(report), FormatRpeJson(report), FormatRpeCsv(report));
+  });
+}
+
+}  // namespace mhslam::apps

@@ -1,0 +1,12 @@
+add_library(mhslam_core
+  calibration.cpp
+  error.cpp
+  file_util.cpp
+  pose.cpp
+  trajectory.cpp
+  trajectory_io.cpp)
+add_library(mhslam::core ALIAS mhslam_core)
+target_include_directories(mhslam_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(mhslam_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE opencv_core mhslam_warnings)

@@ -1,0 +1,61 @@
+#include "core/file_util.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "core/error.h"
+
+namespace mhslam {
+namespace {
+struct FileCloser {
+  void operator()(std::FILE* f) const {
+    if (f) std::fclose(f);
+  }
+};
+using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
+}  // namespace
+
+std::string ReadFile(const std::string& path) {
+  FilePtr f(std::fopen(path.c_str(), "rb"));
+  if (!f) throw InputError(path, 0, std::string("cannot open for reading: ") + std::strerror(errno));
+  std::string content;
+  char buffer[1 << 16];
+  size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), f.get())) > 0) content.append(buffer, n);
+  if (std::ferror(f.get())) throw InputError(path, 0, std::string("read failed: ") + std::strerror(errno));
+  return content;
+}
+
+void WriteFileAtomic(const std::string& path, std::string_view content) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    FilePtr f(std::fopen(tmp.c_str(), "wb"));
+    if (!f) throw InputError(path, 0, std::string("cannot open for writing: ") + std::strerror(errno));
+    const bool ok = std::fwrite(content.data(), 1, content.size(), f.get()) == content.size() &&
+                    std::fflush(f.get()) == 0;
+    if (!ok) {
+      const int err = errno;
+      f.reset();
+      std::remove(tmp.c_str());
+      throw InputError(path, 0, std::string("write failed: ") + std::strerror(err));
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw InputError(path, 0, std::string("cannot rename temporary file into place: ") + std::strerror(err));
+  }
+}
+
+void AppendDouble(std::string* out, double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  out->append(buffer, result.ptr);
+}
+
+}  // namespace mhslam

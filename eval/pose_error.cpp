@@ -1,0 +1,271 @@
+#include "eval/pose_error.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace mhslam::eval {
+
+namespace {
+constexpr double kRadToDeg = 180.0 / M_PI;
+}
+
+std::optional<PoseRelation> ParsePoseRelation(const std::string& name) {
+  if (name == "trans_part") return PoseRelation::kTranslationPart;
+  if (name == "angle_deg") return PoseRelation::kRotationAngleDeg;
+  if (name == "angle_rad") return PoseRelation::kRotationAngleRad;
+  if (name == "rot_part") return PoseRelation::kRotationPart;
+  if (name == "full") return PoseRelation::kFullTransformation;
+  return std::nullopt;
+}
+
+const char* PoseRelationName(PoseRelation relation) {
+  switch (relation) {
+    case PoseRelation::kTranslationPart: return "trans_part";
+    case PoseRelation::kRotationAngleDeg: return "angle_deg";
+    case PoseRelation::kRotationAngleRad: return "angle_rad";
+    case PoseRelation::kRotationPart: return "rot_part";
+    case PoseRelation::kFullTransformation: return "full";
+  }
+  return "?";
+}
+
+const char* PoseRelationDescription(PoseRelation relation) {
+  switch (relation) {
+    case PoseRelation::kTranslationPart: return "translation part";
+    case PoseRelation::kRotationAngleDeg: return "rotation angle in degrees";
+    case PoseRelation::kRotationAngleRad: return "rotation angle in radians";
+    case PoseRelation::kRotationPart: return "rotation part";
+    case PoseRelation::kFullTransformation: return "full transformation";
+  }
+  return "?";
+}
+
+const char* PoseRelationUnit(PoseRelation relation) {
+  switch (relation) {
+    case PoseRelation::kTranslationPart: return "m";
+    case PoseRelation::kRotationAngleDeg: return "deg";
+    case PoseRelation::kRotationAngleRad: return "rad";
+    case PoseRelation::kRotationPart:
+    case PoseRelation::kFullTransformation: return "";
+  }
+  return "";
+}
+
+double PoseErrorValue(const Pose3& E, PoseRelation relation) {
+  switch (relation) {
+    case PoseRelation::kTranslationPart: return E.translation().norm();
+    case PoseRelation::kRotationAngleDeg: return RotationAngle(E.linear()) * kRadToDeg;
+    case PoseRelation::kRotationAngleRad: return RotationAngle(E.linear());
+    case PoseRelation::kRotationPart: return (E.linear() - Eigen::Matrix3d::Identity()).norm();
+    case PoseRelation::kFullTransformation: return (E.matrix() - Eigen::Matrix4d::Identity()).norm();
+  }
+  MHSLAM_CHECK(false, "unknown pose relation");
+  return 0.0;
+}
+
+AteResult ComputeAte(const Trajectory& ref, const Trajectory& est, const AteOptions& options,
+                     const std::string& ref_name, const std::string& est_name) {
+  AteResult result;
+  result.association = Associate(ref, est, options.association, ref_name, est_name);
+  result.ref = ref.Select(result.association.ref_indices);
+  const Trajectory est_assoc = est.Select(result.association.est_indices);
+  result.alignment = ComputeAlignment(result.ref, est_assoc, options.alignment, options.n_to_align);
+  result.est_aligned = ApplyAlignment(result.alignment, est_assoc);
+
+  const size_t n = result.ref.size();
+  result.errors.resize(n);
+  if (options.relation == PoseRelation::kTranslationPart) {
+    // positions only, as evo does for the translation part
+    for (size_t i = 0; i < n; ++i) {
+      result.errors[i] = (result.est_aligned.positions[i] - result.ref.positions[i]).norm();
+    }
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      const Pose3 E = result.est_aligned.pose(i).inverse() * result.ref.pose(i);
+      result.errors[i] = PoseErrorValue(E, options.relation);
+    }
+  }
+  result.stats = ComputeStatistics(result.errors);
+  return result;
+}
+
+std::optional<DeltaUnit> ParseDeltaUnit(const std::string& name) {
+  if (name == "f" || name == "frames") return DeltaUnit::kFrames;
+  if (name == "m" || name == "meters" || name == "metres") return DeltaUnit::kMeters;
+  if (name == "s" || name == "seconds") return DeltaUnit::kSeconds;
+  if (name == "d" || name == "degrees") return DeltaUnit::kDegrees;
+  if (name == "r" || name == "radians") return DeltaUnit::kRadians;
+  return std::nullopt;
+}
+
+const char* DeltaUnitName(DeltaUnit unit) {
+  switch (unit) {
+    case DeltaUnit::kFrames: return "frames";
+    case DeltaUnit::kMeters: return "m";
+    case DeltaUnit::kSeconds: return "s";
+    case DeltaUnit::kDegrees: return "deg";
+    case DeltaUnit::kRadians: return "rad";
+  }
+  return "?";
+}
+
+void RpeOptions::Check() const {
+  association.Check();
+  if (!(delta > 0.0) || !std::isfinite(delta)) throw InputError("--delta must be a positive number");
+  if (delta_unit == DeltaUnit::kFrames && delta != std::floor(delta)) {
+    throw InputError("--delta must be a whole number of frames for --delta-unit f");
+  }
+  if (delta_unit == DeltaUnit::kDegrees && delta > 180.0) throw InputError("--delta must be within (0, 180] degrees");
+  if (delta_unit == DeltaUnit::kRadians && delta > M_PI) throw InputError("--delta must be within (0, pi] radians");
+  if (!(rel_delta_tol >= 0.0)) throw InputError("the relative delta tolerance must be non-negative");
+}
+
+namespace {
+
+using IdPairs = std::vector<std::pair<size_t, size_t>>;
+
+IdPairs ConsecutiveFromIds(const std::vector<size_t>& ids) {
+  IdPairs pairs;
+  for (size_t k = 1; k < ids.size(); ++k) pairs.emplace_back(ids[k - 1], ids[k]);
+  return pairs;
+}
+
+IdPairs PairsByIndex(size_t n, size_t delta, bool all_pairs) {
+  IdPairs pairs;
+  if (all_pairs) {
+    for (size_t i = 0; i + delta < n; ++i) pairs.emplace_back(i, i + delta);
+    return pairs;
+  }
+  std::vector<size_t> ids;
+  for (size_t i = 0; i < n; i += delta) ids.push_back(i);
+  return ConsecutiveFromIds(ids);
+}
+
+// For each start i, the j > i whose accumulated quantity (path length, time) is
+// nearest to acc[i] + delta (first on ties, as argmin), kept within tol.
+IdPairs AllPairsByAccumulated(const std::vector<double>& acc, double delta, double tol) {
+  IdPairs pairs;
+  for (size_t i = 0; i + 1 < acc.size(); ++i) {
+    const double target = acc[i] + delta;
+    // acc is non-decreasing: the nearest lies next to the first element >= target
+    const auto it = std::lower_bound(acc.begin() + i + 1, acc.end(), target);
+    size_t best = it == acc.end() ? acc.size() - 1 : static_cast<size_t>(it - acc.begin());
+    auto err = [&](size_t j) { return std::abs((acc[j] - acc[i]) - delta); };
+    if (best > i + 1) {
+      size_t below = best - 1;
+      while (below > i + 1 && acc[below - 1] == acc[below]) --below;
+      if (err(below) <= err(best)) best = below;
+    }
+    if (err(best) <= tol) pairs.emplace_back(i, best);
+  }
+  return pairs;
+}
+
+IdPairs PairsByPath(const Trajectory& est, double delta, double tol, bool all_pairs) {
+  if (all_pairs) {
+    std::vector<double> acc(est.size(), 0.0);
+    for (size_t i = 1; i < est.size(); ++i) acc[i] = acc[i - 1] + (est.positions[i] - est.positions[i - 1]).norm();
+    return AllPairsByAccumulated(acc, delta, tol);
+  }
+  // evo: the path restarts from zero at each id; the first id is where it first reaches delta
+  std::vector<size_t> ids;
+  double path = 0.0;
+  for (size_t i = 0; i < est.size(); ++i) {
+    if (i > 0) path += (est.positions[i] - est.positions[i - 1]).norm();
+    if (path >= delta) {
+      ids.push_back(i);
+      path = 0.0;
+    }
+  }
+  return ConsecutiveFromIds(ids);
+}
+
+IdPairs PairsByTime(const Trajectory& est, double delta, double tol, bool all_pairs) {
+  if (all_pairs) return AllPairsByAccumulated(est.stamps, delta, tol);
+  IdPairs pairs;
+  size_t start = 0;
+  for (size_t i = 1; i < est.size(); ++i) {
+    if (est.stamps[i] - est.stamps[start] >= delta) {
+      pairs.emplace_back(start, i);
+      start = i;
+    }
+  }
+  return pairs;
+}
+
+IdPairs PairsByAngle(const Trajectory& est, double delta_rad, double tol_rad, bool all_pairs) {
+  IdPairs pairs;
+  if (all_pairs) {  // direct angle between the two poses, O(n^2) as in evo
+    for (size_t i = 0; i + 1 < est.size(); ++i) {
+      for (size_t j = i + 1; j < est.size(); ++j) {
+        const double angle = est.orientations[i].angularDistance(est.orientations[j]);
+        if (std::abs(angle - delta_rad) <= tol_rad) pairs.emplace_back(i, j);
+      }
+    }
+    return pairs;
+  }
+  double accumulated = 0.0;
+  size_t start = 0;
+  for (size_t i = 0; i + 1 < est.size(); ++i) {
+    accumulated += est.orientations[i].angularDistance(est.orientations[i + 1]);
+    if (accumulated >= delta_rad) {
+      pairs.emplace_back(start, i + 1);
+      accumulated = 0.0;
+      start = i + 1;
+    }
+  }
+  return pairs;
+}
+
+}  // namespace
+
+std::vector<std::pair<size_t, size_t>> RpePairs(const Trajectory& est, const RpeOptions& options) {
+  options.Check();
+  const double tol = options.delta * options.rel_delta_tol;
+  IdPairs pairs;
+  switch (options.delta_unit) {
+    case DeltaUnit::kFrames: pairs = PairsByIndex(est.size(), static_cast<size_t>(options.delta), options.all_pairs); break;
+    case DeltaUnit::kMeters: pairs = PairsByPath(est, options.delta, tol, options.all_pairs); break;
+    case DeltaUnit::kSeconds:
+      if (!est.has_stamps()) throw InputError("--delta-unit s needs trajectories with timestamps");
+      pairs = PairsByTime(est, options.delta, tol, options.all_pairs);
+      break;
+    case DeltaUnit::kDegrees: pairs = PairsByAngle(est, options.delta / kRadToDeg, tol / kRadToDeg, options.all_pairs); break;
+    case DeltaUnit::kRadians: pairs = PairsByAngle(est, options.delta, tol, options.all_pairs); break;
+  }
+  if (pairs.empty()) {
+    const std::string d = std::to_string(options.delta);
+    throw InputError("RPE delta = " + d + " (" + DeltaUnitName(options.delta_unit) +
+                     ") produced no pose pairs among " + std::to_string(est.size()) +
+                     " poses: try a smaller delta" + (options.all_pairs ? "" : " or --all-pairs"));
+  }
+  return pairs;
+}
+
+RpeResult ComputeRpe(const Trajectory& ref, const Trajectory& est, const RpeOptions& options,
+                     const std::string& ref_name, const std::string& est_name) {
+  options.Check();
+  RpeResult result;
+  result.association = Associate(ref, est, options.association, ref_name, est_name);
+  const Trajectory ref_assoc = ref.Select(result.association.ref_indices);
+  const Trajectory est_assoc = est.Select(result.association.est_indices);
+  result.alignment = ComputeAlignment(ref_assoc, est_assoc, options.alignment, options.n_to_align);
+  const Trajectory est_aligned = ApplyAlignment(result.alignment, est_assoc);
+  result.pairs = RpePairs(est_aligned, options);
+  result.translation_errors.reserve(result.pairs.size());
+  result.rotation_errors_deg.reserve(result.pairs.size());
+  for (const auto& [i, j] : result.pairs) {
+    const Pose3 Q_rel = ref_assoc.pose(i).inverse() * ref_assoc.pose(j);
+    const Pose3 P_rel = est_aligned.pose(i).inverse() * est_aligned.pose(j);
+    const Pose3 E = Q_rel.inverse() * P_rel;
+    result.translation_errors.push_back(PoseErrorValue(E, PoseRelation::kTranslationPart));
+    result.rotation_errors_deg.push_back(PoseErrorValue(E, PoseRelation::kRotationAngleDeg));
+  }
+  result.translation = ComputeStatistics(result.translation_errors);
+  result.rotation_deg = ComputeStatistics(result.rotation_errors_deg);
+  return result;
+}
+
+}  // namespace mhslam::eval

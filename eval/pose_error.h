@@ -1,0 +1,97 @@
+// Absolute and relative pose errors (ATE/APE and RPE), as evo defines them
+// (evo.core.metrics, Grupp 2017), so mhslam's figures match evo's to rounding.
+//
+// APE (Kümmerle et al. 2009): for associated, aligned pairs, E_i = P_i^-1 Q_i with
+//   P the estimate and Q the reference; the error of a pair is given by the relation.
+// RPE (Sturm et al., IROS 2012, the TUM RGB-D benchmark): for index pairs (i, j),
+//   E_ij = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j). The pairs come from the estimate's poses:
+//   every `delta` frames; every `delta` metres of travelled path; every `delta`
+//   degrees/radians of accumulated rotation; or every `delta` seconds (an mhslam
+//   extension; evo has no time unit). --all-pairs takes every start pose.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/trajectory.h"
+#include "eval/align.h"
+#include "eval/associate.h"
+#include "eval/statistics.h"
+
+namespace mhslam::eval {
+
+enum class PoseRelation {
+  kTranslationPart,   // |t(E)|, metres                        (evo trans_part)
+  kRotationAngleDeg,  // angle of R(E), degrees                 (evo angle_deg)
+  kRotationAngleRad,  // angle of R(E), radians                 (evo angle_rad)
+  kRotationPart,      // |R(E) - I|_F, dimensionless (chordal)  (evo rot_part)
+  kFullTransformation,  // |E - I_4|_F, dimensionless           (evo full)
+};
+
+// "trans_part", "angle_deg", "angle_rad", "rot_part", "full"
+std::optional<PoseRelation> ParsePoseRelation(const std::string& name);
+const char* PoseRelationName(PoseRelation relation);
+// evo's wording, e.g. "translation part", and the unit ("m", "deg", "rad", "").
+const char* PoseRelationDescription(PoseRelation relation);
+const char* PoseRelationUnit(PoseRelation relation);
+
+// The error of one relative/absolute error pose E.
+double PoseErrorValue(const Pose3& E, PoseRelation relation);
+
+struct AteOptions {
+  AssociationOptions association;
+  AlignmentMode alignment = AlignmentMode::kSE3;
+  long n_to_align = -1;  // the first N pairs estimate the alignment; <= 0: all
+  PoseRelation relation = PoseRelation::kTranslationPart;
+};
+
+struct AteResult {
+  Association association;
+  Sim3 alignment;          // S_ref_est applied to the estimate
+  Trajectory ref;          // associated reference poses
+  Trajectory est_aligned;  // associated, aligned estimate (pair k at index k)
+  std::vector<double> errors;  // per pair, in the relation's unit
+  ErrorStatistics stats;
+};
+
+// Associates (by time, or by index without stamps), aligns and computes errors.
+// Throws InputError on unmatched stamps, too few pairs or degenerate alignment.
+AteResult ComputeAte(const Trajectory& ref, const Trajectory& est, const AteOptions& options,
+                     const std::string& ref_name = "reference", const std::string& est_name = "estimate");
+
+enum class DeltaUnit { kFrames, kMeters, kSeconds, kDegrees, kRadians };
+// "f", "m", "s", "d", "r" (also the words frames, meters, seconds, degrees, radians)
+std::optional<DeltaUnit> ParseDeltaUnit(const std::string& name);
+const char* DeltaUnitName(DeltaUnit unit);
+
+struct RpeOptions {
+  AssociationOptions association;
+  AlignmentMode alignment = AlignmentMode::kNone;  // evo_rpe's default
+  long n_to_align = -1;
+  double delta = 1.0;
+  DeltaUnit delta_unit = DeltaUnit::kFrames;
+  double rel_delta_tol = 0.1;  // tolerance of --all-pairs matching, relative to delta
+  bool all_pairs = false;
+  void Check() const;  // throws InputError
+};
+
+// Index pairs (i, j) for RPE from the estimate's poses (and stamps, for seconds).
+std::vector<std::pair<size_t, size_t>> RpePairs(const Trajectory& est, const RpeOptions& options);
+
+struct RpeResult {
+  Association association;
+  Sim3 alignment;
+  std::vector<std::pair<size_t, size_t>> pairs;  // indices into the associated trajectories
+  std::vector<double> translation_errors;        // metres
+  std::vector<double> rotation_errors_deg;       // degrees
+  ErrorStatistics translation;
+  ErrorStatistics rotation_deg;
+};
+
+RpeResult ComputeRpe(const Trajectory& ref, const Trajectory& est, const RpeOptions& options,
+                     const std::string& ref_name = "reference", const std::string& est_name = "estimate");
+
+}  // namespace mhslam::eval
