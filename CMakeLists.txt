@@ -25,7 +25,7 @@ get_filename_component(MHSLAM_TESTDATA_DIR "${MHSLAM_TESTDATA_DIR}" ABSOLUTE)
 add_library(mhslam_warnings INTERFACE)
 target_compile_options(mhslam_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
-  -Wno-deprecated-enum-enum-conversion -Wno-deprecated-anon-enum-enum-conversion>
+>
   $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${MHSLAM_WERROR}>>:-Werror>)
 if(MHSLAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -1,1 +1,24 @@
+include(GoogleTest)
 
+# Shared helpers for tests: matchers and deterministic synthetic trajectories.
+add_library(mhslam_testing STATIC testing.cpp)
+target_link_libraries(mhslam_testing PUBLIC mhslam_core GTest::gtest GTest::gmock PRIVATE mhslam_warnings)
+target_compile_definitions(mhslam_testing PUBLIC
+  MHSLAM_TESTDATA_DIR="${MHSLAM_TESTDATA_DIR}"
+  MHSLAM_CLI="$<TARGET_FILE:mhslam>")
+
+function(mhslam_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE mhslam_testing GTest::gtest_main ${ARGN} nlohmann_json::nlohmann_json mhslam_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mhslam_test(trajectory_io_test)
+mhslam_test(calibration_test)
+mhslam_test(pose_test)
+mhslam_test(associate_test mhslam_eval)
+mhslam_test(align_test mhslam_eval)
+mhslam_test(pose_error_test mhslam_eval)
+mhslam_test(evo_reference_test mhslam_eval)
+mhslam_test(cli_test)
+add_dependencies(cli_test mhslam)
