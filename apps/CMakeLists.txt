@@ -1,4 +1,4 @@
 add_executable(mhslam
   main.cpp
   eval_cli.cpp)
-target_link_libraries(mhslam PRIVATE mhslam_core mhslam_eval CLI11::CLI11 mhslam_warnings)
+target_link_libraries(mhslam PRIVATE mhslam_core mhslam_eval CLI11::CLI11 Threads::Threads mhslam_warnings)

@@ -1,6 +1,8 @@
 #include "apps/eval_cli.h"
 
+#include <future>
 #include <iostream>
+#include <mutex>
 #include <memory>
 #include <string>
 
@@ -70,12 +72,17 @@ Trajectory ReadInput(const std::string& path, const std::string& format, const C
   options.duplicates = a.strict_stamps ? DuplicateStamps::kError : DuplicateStamps::kKeepFirst;
   std::vector<std::string> warnings;
   Trajectory traj = ReadTrajectory(path, options, &warnings);
+  static std::mutex stderr_mutex;  // the two inputs are read on two threads
+  const std::lock_guard<std::mutex> lock(stderr_mutex);
   for (const std::string& w : warnings) std::cerr << "mhslam: warning: " << w << "\n";
   return traj;
 }
 
+// The two files are read and parsed concurrently (the machine has two cores).
 Inputs ReadInputs(const CommonArgs& a) {
-  return {ReadInput(a.ref_path, a.ref_format, a), ReadInput(a.est_path, a.est_format, a)};
+  auto ref = std::async(std::launch::async, [&a] { return ReadInput(a.ref_path, a.ref_format, a); });
+  Trajectory est = ReadInput(a.est_path, a.est_format, a);
+  return {ref.get(), std::move(est)};
 }
 
 void WriteOutputs(const CommonArgs& a, const std::string& text, const std::string& json, const std::string& csv) {
@@ -109,6 +116,7 @@ void AddEvalCommands(CLI::App& app) {
     report.options.alignment = *eval::ParseAlignmentMode(ate->align);
     report.options.n_to_align = ate->n_to_align;
     report.options.relation = *eval::ParsePoseRelation(*relation);
+    report.options.keep_trajectories = !save_aligned->empty();
     const eval::AteResult result = eval::ComputeAte(in.ref, in.est, report.options, ate->ref_path, ate->est_path);
     report.result = &result;
     if (!save_aligned->empty()) {

@@ -1,1 +1,4 @@
-
+# Benchmarks (Google Benchmark). Not run by CTest: run them by hand, e.g.
+#   build/bench/ate_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+add_executable(ate_bench ate_bench.cpp)
+target_link_libraries(ate_bench PRIVATE mhslam_core mhslam_eval benchmark::benchmark Threads::Threads mhslam_warnings)

@@ -1,5 +1,6 @@
 #include "core/file_util.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -23,9 +24,17 @@ using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
 std::string ReadFile(const std::string& path) {
   FilePtr f(std::fopen(path.c_str(), "rb"));
   if (!f) throw InputError(path, 0, std::string("cannot open for reading: ") + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(::fileno(f.get()), &st) == 0 && S_ISDIR(st.st_mode)) {
+    throw InputError(path, 0, "is a directory, expected a file");
+  }
   std::string content;
+  // One allocation and one read for regular files; pipes and the like grow as they come.
+  if (st.st_size > 0) content.resize(static_cast<size_t>(st.st_size));
+  size_t used = std::fread(content.data(), 1, content.size(), f.get());
   char buffer[1 << 16];
   size_t n = 0;
+  content.resize(used);
   while ((n = std::fread(buffer, 1, sizeof(buffer), f.get())) > 0) content.append(buffer, n);
   if (std::ferror(f.get())) throw InputError(path, 0, std::string("read failed: ") + std::strerror(errno));
   return content;

@@ -1,10 +1,16 @@
 #include "core/trajectory_io.h"
 
+#include <sys/stat.h>
+
 #include <array>
+#include <cerrno>
+#include <cstdio>
+#include <memory>
 #include <charconv>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "core/error.h"
@@ -17,21 +23,41 @@ constexpr int kMaxFields = 32;
 
 bool IsSeparator(char c) { return c == ' ' || c == '\t' || c == ',' || c == '\r'; }
 
-// One non-comment line split into fields (views into the text).
+// One non-comment line, and its fields (views into the text) once split.
 struct Line {
-  int number = 0;  // 1-based
-  int count = 0;   // number of fields (may exceed kMaxFields; only the first are kept)
+  int number = 0;        // 1-based
+  std::string_view raw;  // the line without its '\n'
+  int count = 0;         // number of fields (may exceed kMaxFields; only the first are kept)
   std::array<std::string_view, kMaxFields> fields;
+
+  void Split() {
+    count = 0;
+    size_t i = 0;
+    while (i < raw.size() && IsSeparator(raw[i])) ++i;
+    while (i < raw.size()) {
+      size_t j = i;
+      while (j < raw.size() && !IsSeparator(raw[j])) ++j;
+      if (count < kMaxFields) fields[count] = raw.substr(i, j - i);
+      ++count;
+      // a comma-separated line may have spaces around the commas
+      while (j < raw.size() && IsSeparator(raw[j])) ++j;
+      i = j;
+    }
+  }
 };
 
 // Iterates over the lines of a text, skipping blank lines and '#' comments.
 class LineReader {
  public:
-  explicit LineReader(std::string_view text) : text_(text) {}
+  explicit LineReader(std::string_view text, int lines_before = 0) : text_(text), number_(lines_before) {}
+  // The number of the last line read (blank and comment lines included).
+  int number() const { return number_; }
 
-  bool Next(Line* line) {
+  // With split = false only `number` and `raw` are set (the fast path).
+  bool Next(Line* line, bool split = true) {
     while (pos_ < text_.size()) {
-      const size_t end = std::min(text_.find('\n', pos_), text_.size());
+      const void* nl = std::memchr(text_.data() + pos_, '\n', text_.size() - pos_);
+      const size_t end = nl ? static_cast<size_t>(static_cast<const char*>(nl) - text_.data()) : text_.size();
       const std::string_view raw = text_.substr(pos_, end - pos_);
       pos_ = end + 1;
       ++number_;
@@ -39,16 +65,8 @@ class LineReader {
       while (i < raw.size() && IsSeparator(raw[i])) ++i;
       if (i == raw.size() || raw[i] == '#') continue;
       line->number = number_;
-      line->count = 0;
-      while (i < raw.size()) {
-        size_t j = i;
-        while (j < raw.size() && !IsSeparator(raw[j])) ++j;
-        if (line->count < kMaxFields) line->fields[line->count] = raw.substr(i, j - i);
-        ++line->count;
-        // a comma-separated line may have spaces around the commas
-        while (j < raw.size() && IsSeparator(raw[j])) ++j;
-        i = j;
-      }
+      line->raw = raw;
+      if (split) line->Split();
       return true;
     }
     return false;
@@ -59,6 +77,26 @@ class LineReader {
   size_t pos_ = 0;
   int number_ = 0;
 };
+
+// The fast path of every reader: parses a line of exactly `expected` finite numbers
+// into `out`. Returns false on anything else; the caller then splits the line and
+// reports what is wrong with it.
+bool ScanNumbers(std::string_view raw, int expected, double* out) {
+  const char* p = raw.data();
+  const char* const end = p + raw.size();
+  int n = 0;
+  while (true) {
+    while (p != end && IsSeparator(*p)) ++p;
+    if (p == end) break;
+    if (n == expected) return false;
+    const auto result = std::from_chars(p, end, out[n]);
+    if (result.ec != std::errc() || !std::isfinite(out[n])) return false;
+    p = result.ptr;
+    if (p != end && !IsSeparator(*p)) return false;
+    ++n;
+  }
+  return n == expected;
+}
 
 std::string Quote(std::string_view s) {
   constexpr size_t kMax = 40;
@@ -149,84 +187,112 @@ class StampChecker {
   int previous_line_ = 0;
 };
 
-Trajectory ParseTum(std::string_view text, const std::string& name, StampChecker& stamps) {
-  Trajectory traj;
-  traj.Reserve(text.size() / 80, true);
-  LineReader reader(text);
-  Line line;
-  while (reader.Next(&line)) {
-    ExpectFieldCount(line, 8, false, "t tx ty tz qx qy qz qw", name);
-    double v[8];
-    for (int i = 0; i < 8; ++i) v[i] = ParseDouble(line, i, name);
-    if (!stamps.Accept(v[0], line.number)) continue;
-    traj.stamps.push_back(v[0]);
-    traj.positions.emplace_back(v[1], v[2], v[3]);
-    traj.orientations.push_back(CheckedQuaternion(v[7], v[4], v[5], v[6], line, name));
+// Incremental parser: Feed() pieces of text that end at a line break (the last piece
+// may end anywhere), then Finish(). Lets ReadTrajectory stream a file through one
+// small buffer instead of holding all of it.
+class TrajectoryParser {
+ public:
+  TrajectoryParser(TrajectoryFormat format, const std::string& name, DuplicateStamps duplicates,
+                   std::vector<std::string>* warnings, size_t expected_poses)
+      : format_(format), name_(name), stamps_(name, duplicates, warnings) {
+    MHSLAM_CHECK(format != TrajectoryFormat::kAuto, "format not resolved");
+    traj_.Reserve(expected_poses, format != TrajectoryFormat::kKitti);
   }
-  return traj;
-}
 
-Trajectory ParseEuroc(std::string_view text, const std::string& name, StampChecker& stamps) {
-  Trajectory traj;
-  traj.Reserve(text.size() / 100, true);
-  LineReader reader(text);
-  Line line;
-  bool first = true;
-  while (reader.Next(&line)) {
-    const std::string_view stamp_field = line.fields[0];
-    int64_t ns = 0;
-    const auto result =
-        std::from_chars(stamp_field.data(), stamp_field.data() + stamp_field.size(), ns);
-    const bool stamp_ok =
-        result.ec == std::errc() && result.ptr == stamp_field.data() + stamp_field.size();
-    if (first && IsHeaderField(stamp_field)) {
-      first = false;  // a header line without the leading '#'
-      continue;
+  void Feed(std::string_view lines) {
+    LineReader reader(lines, lines_before_);
+    Line line;
+    while (reader.Next(&line, false)) {
+      switch (format_) {
+        case TrajectoryFormat::kTum: TumLine(line); break;
+        case TrajectoryFormat::kEuroc: EurocLine(line); break;
+        case TrajectoryFormat::kKitti: KittiLine(line); break;
+        case TrajectoryFormat::kAuto: break;
+      }
     }
-    first = false;
-    if (!stamp_ok) {
-      throw InputError(name, line.number,
-                       "timestamp " + Quote(stamp_field) +
-                           " is not an integer number of nanoseconds (EuRoC CSV)");
+    lines_before_ = reader.number();
+  }
+
+  Trajectory Finish() {
+    if (traj_.empty()) {
+      throw InputError(name_, 0,
+                       std::string("no poses found (empty file or only comments; read as ") +
+                           TrajectoryFormatName(format_) + ")");
     }
-    ExpectFieldCount(line, 8, true, "timestamp_ns,px,py,pz,qw,qx,qy,qz", name);
+    return std::move(traj_);
+  }
+
+ private:
+  void TumLine(Line& line) {
     double v[8];
-    for (int i = 1; i < 8; ++i) v[i] = ParseDouble(line, i, name);
+    if (!ScanNumbers(line.raw, 8, v)) {
+      line.Split();
+      ExpectFieldCount(line, 8, false, "t tx ty tz qx qy qz qw", name_);
+      for (int i = 0; i < 8; ++i) v[i] = ParseDouble(line, i, name_);
+    }
+    if (!stamps_.Accept(v[0], line.number)) return;
+    traj_.stamps.push_back(v[0]);
+    traj_.positions.emplace_back(v[1], v[2], v[3]);
+    traj_.orientations.push_back(CheckedQuaternion(v[7], v[4], v[5], v[6], line, name_));
+  }
+
+  void EurocLine(Line& line) {
+    line.Split();
+    const std::string_view stamp_field = line.fields[0];
+    if (first_data_line_ && IsHeaderField(stamp_field)) {
+      first_data_line_ = false;  // a header line without the leading '#'
+      return;
+    }
+    first_data_line_ = false;
+    int64_t ns = 0;
+    const auto result = std::from_chars(stamp_field.data(), stamp_field.data() + stamp_field.size(), ns);
+    if (result.ec != std::errc() || result.ptr != stamp_field.data() + stamp_field.size()) {
+      throw InputError(name_, line.number,
+                       "timestamp " + Quote(stamp_field) + " is not an integer number of nanoseconds (EuRoC CSV)");
+    }
+    ExpectFieldCount(line, 8, true, "timestamp_ns,px,py,pz,qw,qx,qy,qz", name_);
+    double v[8];
+    for (int i = 1; i < 8; ++i) v[i] = ParseDouble(line, i, name_);
     // As evo: the integer stamp becomes a double, then seconds.
     const double stamp = static_cast<double>(ns) / 1e9;
-    if (!stamps.Accept(stamp, line.number)) continue;
-    traj.stamps.push_back(stamp);
-    traj.positions.emplace_back(v[1], v[2], v[3]);
-    traj.orientations.push_back(CheckedQuaternion(v[4], v[5], v[6], v[7], line, name));
+    if (!stamps_.Accept(stamp, line.number)) return;
+    traj_.stamps.push_back(stamp);
+    traj_.positions.emplace_back(v[1], v[2], v[3]);
+    traj_.orientations.push_back(CheckedQuaternion(v[4], v[5], v[6], v[7], line, name_));
   }
-  return traj;
-}
 
-Trajectory ParseKitti(std::string_view text, const std::string& name) {
-  Trajectory traj;
-  traj.Reserve(text.size() / 120, false);
-  LineReader reader(text);
-  Line line;
-  while (reader.Next(&line)) {
-    ExpectFieldCount(line, 12, false, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz", name);
+  void KittiLine(Line& line) {
     double v[12];
-    for (int i = 0; i < 12; ++i) v[i] = ParseDouble(line, i, name);
+    if (!ScanNumbers(line.raw, 12, v)) {
+      line.Split();
+      ExpectFieldCount(line, 12, false, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz", name_);
+      for (int i = 0; i < 12; ++i) v[i] = ParseDouble(line, i, name_);
+    }
     Eigen::Matrix3d R;
     R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
     const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
     if (!(orth < 1e-3) || !(R.determinant() > 0.0)) {
-      throw InputError(name, line.number,
-                       "the 3x3 rotation block is not a rotation (|R^T R - I| = " +
-                           std::to_string(orth) + ", det = " + std::to_string(R.determinant()) +
-                           ")");
+      throw InputError(name_, line.number,
+                       "the 3x3 rotation block is not a rotation (|R^T R - I| = " + std::to_string(orth) +
+                           ", det = " + std::to_string(R.determinant()) + ")");
     }
     Eigen::Quaterniond q(R);
     q.normalize();
-    traj.positions.emplace_back(v[3], v[7], v[11]);
-    traj.orientations.push_back(q);
+    traj_.positions.emplace_back(v[3], v[7], v[11]);
+    traj_.orientations.push_back(q);
   }
-  return traj;
-}
+
+  TrajectoryFormat format_;
+  const std::string& name_;
+  StampChecker stamps_;
+  Trajectory traj_;
+  int lines_before_ = 0;
+  bool first_data_line_ = true;
+};
+
+// A generous estimate of the poses in `bytes` of text (the shortest TUM line has 16
+// bytes); reserving address space is free, regrowing a vector is not.
+size_t ExpectedPoses(size_t bytes) { return bytes / 40 + 16; }
 
 bool EndsWith(const std::string& s, std::string_view suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -273,33 +339,66 @@ TrajectoryFormat DetectTrajectoryFormat(std::string_view text, const std::string
 
 Trajectory ParseTrajectory(std::string_view text, const std::string& name,
                            const TrajectoryReadOptions& options, std::vector<std::string>* warnings) {
-  TrajectoryFormat format = options.format;
-  if (format == TrajectoryFormat::kAuto) format = DetectTrajectoryFormat(text, name);
-  StampChecker stamps(name, options.duplicates, warnings);
-  Trajectory traj;
-  switch (format) {
-    case TrajectoryFormat::kTum: traj = ParseTum(text, name, stamps); break;
-    case TrajectoryFormat::kEuroc: traj = ParseEuroc(text, name, stamps); break;
-    case TrajectoryFormat::kKitti: traj = ParseKitti(text, name); break;
-    case TrajectoryFormat::kAuto: MHSLAM_CHECK(false, "format not resolved");
-  }
-  if (traj.empty()) {
-    throw InputError(name, 0,
-                     std::string("no poses found (empty file or only comments; read as ") +
-                         TrajectoryFormatName(format) + ")");
-  }
-  return traj;
+  const TrajectoryFormat format =
+      options.format == TrajectoryFormat::kAuto ? DetectTrajectoryFormat(text, name) : options.format;
+  TrajectoryParser parser(format, name, options.duplicates, warnings, ExpectedPoses(text.size()));
+  parser.Feed(text);
+  return parser.Finish();
 }
 
 Trajectory ReadTrajectory(const std::string& path, const TrajectoryReadOptions& options,
                           std::vector<std::string>* warnings) {
-  return ParseTrajectory(ReadFile(path), path, options, warnings);
-}
-
-Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format) {
-  TrajectoryReadOptions options;
-  options.format = format;
-  return ReadTrajectory(path, options);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw InputError(path, 0, std::string("cannot open for reading: ") + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(::fileno(f.get()), &st) == 0 && S_ISDIR(st.st_mode)) {
+    throw InputError(path, 0, "is a directory, expected a trajectory file");
+  }
+  constexpr size_t kChunk = 1 << 20;
+  std::string buffer(kChunk, '\0');
+  size_t filled = 0;  // bytes of `buffer` holding data not yet parsed
+  bool eof = false;
+  auto fill = [&] {
+    while (!eof && filled < buffer.size()) {
+      const size_t n = std::fread(buffer.data() + filled, 1, buffer.size() - filled, f.get());
+      if (n == 0) {
+        if (std::ferror(f.get())) throw InputError(path, 0, std::string("read failed: ") + std::strerror(errno));
+        eof = true;
+      }
+      filled += n;
+    }
+  };
+  fill();
+  TrajectoryFormat format = options.format;
+  if (format == TrajectoryFormat::kAuto) {
+    if (!eof) {
+      // detection looks at the first data line: make sure the first chunk has one
+      LineReader probe(std::string_view(buffer.data(), filled));
+      Line line;
+      if (!probe.Next(&line, false)) return ParseTrajectory(ReadFile(path), path, options, warnings);
+    }
+    format = DetectTrajectoryFormat(std::string_view(buffer.data(), filled), path);
+  }
+  const size_t size_hint = st.st_size > 0 ? static_cast<size_t>(st.st_size) : filled;
+  TrajectoryParser parser(format, path, options.duplicates, warnings, ExpectedPoses(size_hint));
+  while (true) {
+    const std::string_view data(buffer.data(), filled);
+    if (eof) {
+      parser.Feed(data);
+      break;
+    }
+    size_t cut = data.rfind('\n');
+    if (cut == std::string_view::npos) {
+      buffer.resize(buffer.size() * 2);  // a line longer than the buffer
+    } else {
+      ++cut;
+      parser.Feed(data.substr(0, cut));
+      std::memmove(buffer.data(), buffer.data() + cut, filled - cut);
+      filled -= cut;
+    }
+    fill();
+  }
+  return parser.Finish();
 }
 
 std::string FormatTum(const Trajectory& traj) {

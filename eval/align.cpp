@@ -40,24 +40,25 @@ std::string AlignmentDescription(AlignmentMode mode) {
   return "?";
 }
 
-std::optional<Sim3> Umeyama(const std::vector<Eigen::Vector3d>& p_est,
-                            const std::vector<Eigen::Vector3d>& p_ref, bool with_scale,
-                            size_t count) {
-  MHSLAM_CHECK(p_est.size() >= count && p_ref.size() >= count, "Umeyama: too few points");
+namespace {
+
+// Umeyama over `count` pairs given by accessors est(k), ref(k) (no copies).
+template <typename EstAt, typename RefAt>
+std::optional<Sim3> UmeyamaImpl(size_t count, const EstAt& est, const RefAt& ref, bool with_scale) {
   if (count == 0) return std::nullopt;
   const double inv_n = 1.0 / static_cast<double>(count);
   Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_ref = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < count; ++i) {
-    mean_est += p_est[i];
-    mean_ref += p_ref[i];
+    mean_est += est(i);
+    mean_ref += ref(i);
   }
   mean_est *= inv_n;
   mean_ref *= inv_n;
   double sigma_est = 0.0;  // mean squared distance of the estimate's points to their centroid
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();  // (1/n) sum (ref - mean_ref)(est - mean_est)^T
   for (size_t i = 0; i < count; ++i) {
-    const Eigen::Vector3d de = p_est[i] - mean_est;
-    const Eigen::Vector3d dr = p_ref[i] - mean_ref;
+    const Eigen::Vector3d de = est(i) - mean_est;
+    const Eigen::Vector3d dr = ref(i) - mean_ref;
     sigma_est += de.squaredNorm();
     cov.noalias() += dr * de.transpose();
   }
@@ -82,16 +83,32 @@ std::optional<Sim3> Umeyama(const std::vector<Eigen::Vector3d>& p_est,
   return out;
 }
 
+}  // namespace
+
+std::optional<Sim3> Umeyama(const std::vector<Eigen::Vector3d>& p_est,
+                            const std::vector<Eigen::Vector3d>& p_ref, bool with_scale,
+                            size_t count) {
+  MHSLAM_CHECK(p_est.size() >= count && p_ref.size() >= count, "Umeyama: too few points");
+  return UmeyamaImpl(
+      count, [&](size_t k) -> const Eigen::Vector3d& { return p_est[k]; },
+      [&](size_t k) -> const Eigen::Vector3d& { return p_ref[k]; }, with_scale);
+}
+
 Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, AlignmentMode mode, long n_to_align) {
   MHSLAM_CHECK(ref.size() == est.size(), "alignment needs associated trajectories");
-  const size_t n = (n_to_align <= 0 || static_cast<size_t>(n_to_align) > est.size())
-                       ? est.size()
-                       : static_cast<size_t>(n_to_align);
+  return ComputeAlignment(ref, est, AssociateByIndex(ref, est), mode, n_to_align);
+}
+
+Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, const Association& association,
+                      AlignmentMode mode, long n_to_align) {
+  const size_t pairs = association.size();
+  const size_t n = (n_to_align <= 0 || static_cast<size_t>(n_to_align) > pairs) ? pairs
+                                                                               : static_cast<size_t>(n_to_align);
   switch (mode) {
     case AlignmentMode::kNone: return Sim3();
     case AlignmentMode::kOrigin: {
       if (n < 1) throw InputError("origin alignment needs at least 1 associated pose pair, found 0");
-      return Sim3::FromPose(ref.pose(0) * est.pose(0).inverse());
+      return Sim3::FromPose(ref.pose(association.ref_indices[0]) * est.pose(association.est_indices[0]).inverse());
     }
     case AlignmentMode::kSE3:
     case AlignmentMode::kSim3:
@@ -100,7 +117,10 @@ Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, AlignmentMod
         throw InputError(std::string(AlignmentDescription(mode)) + " needs at least 3 associated pose pairs, found " +
                          std::to_string(n));
       }
-      const auto S = Umeyama(est.positions, ref.positions, mode != AlignmentMode::kSE3, n);
+      const auto S = UmeyamaImpl(
+          n, [&](size_t k) -> const Eigen::Vector3d& { return est.positions[association.est_indices[k]]; },
+          [&](size_t k) -> const Eigen::Vector3d& { return ref.positions[association.ref_indices[k]]; },
+          mode != AlignmentMode::kSE3);
       if (!S) {
         throw InputError(std::string(AlignmentDescription(mode)) + " is degenerate for these " + std::to_string(n) +
                          " pose pairs: the positions are (nearly) collinear or coincide");

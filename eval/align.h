@@ -45,6 +45,10 @@ std::optional<Sim3> Umeyama(const std::vector<Eigen::Vector3d>& p_est,
 // there are (3 for Umeyama, 1 for origin) or the points are degenerate.
 Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, AlignmentMode mode,
                       long n_to_align = -1);
+// The same for trajectories not yet reduced to their pairs: pair k is
+// (ref[association.ref_indices[k]], est[association.est_indices[k]]).
+Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, const Association& association,
+                      AlignmentMode mode, long n_to_align = -1);
 
 // Applies S_ref_est to every pose of `est`.
 Trajectory ApplyAlignment(const Sim3& S_ref_est, const Trajectory& est);

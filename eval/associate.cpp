@@ -10,43 +10,39 @@
 namespace mhslam::eval {
 namespace {
 
-// Index of the element of `stamps` (sorted ascending) for which |(stamps[j] + offset) - query|
-// is smallest, the lowest such index on ties (numpy's argmin), computed with the same
-// floating-point operations as evo.
-size_t NearestIndex(const std::vector<double>& stamps, double offset, double query) {
-  auto shifted = [&](size_t j) { return stamps[j] + offset; };
-  // first j with shifted(j) >= query
-  size_t lo = 0, hi = stamps.size();
-  while (lo < hi) {
-    const size_t mid = lo + (hi - lo) / 2;
-    if (shifted(mid) < query) lo = mid + 1; else hi = mid;
-  }
-  size_t best = lo < stamps.size() ? lo : stamps.size() - 1;
-  if (lo > 0) {
-    size_t below = lo - 1;
-    // equal shifted values (possible after adding the offset): argmin takes the first
-    while (below > 0 && shifted(below - 1) == shifted(below)) --below;
-    if (lo == stamps.size() || std::abs(shifted(below) - query) <= std::abs(shifted(best) - query)) {
-      best = below;
+// Finds, for ascending queries, the index j of ascending `stamps` with the smallest
+// |(stamps[j] + offset) - query|, the lowest such index on ties (numpy's argmin), with
+// the same floating-point operations as evo. The candidate only moves forward, so a
+// sequence of queries costs one linear merge.
+class NearestStamp {
+ public:
+  NearestStamp(const std::vector<double>& stamps, double offset) : stamps_(stamps), offset_(offset) {}
+
+  // Queries must not decrease between calls.
+  size_t Find(double query) {
+    const size_t n = stamps_.size();
+    while (lo_ < n && Shifted(lo_) < query) ++lo_;  // first j with shifted(j) >= query
+    size_t best = lo_ < n ? lo_ : n - 1;
+    if (lo_ > 0) {
+      size_t below = lo_ - 1;
+      // equal shifted values (possible after adding the offset): argmin takes the first
+      while (below > 0 && Shifted(below - 1) == Shifted(below)) --below;
+      if (lo_ == n || std::abs(Shifted(below) - query) <= std::abs(Shifted(best) - query)) best = below;
     }
+    return best;
   }
-  return best;
-}
+  double Shifted(size_t j) const { return stamps_[j] + offset_; }
 
-// evo's matching_time_indices: for each query stamp, the argmin over `stamps`.
-// Returns (query index, matched index) for those within max_diff.
-std::vector<std::pair<size_t, size_t>> MatchingTimeIndices(const std::vector<double>& queries,
-                                                           const std::vector<double>& stamps,
-                                                           double max_diff, double offset) {
-  std::vector<std::pair<size_t, size_t>> out;
-  out.reserve(queries.size());
-  for (size_t i = 0; i < queries.size(); ++i) {
-    const size_t j = NearestIndex(stamps, offset, queries[i]);
-    if (std::abs((stamps[j] + offset) - queries[i]) <= max_diff) out.emplace_back(i, j);
-  }
-  return out;
-}
+ private:
+  const std::vector<double>& stamps_;
+  double offset_;
+  size_t lo_ = 0;
+};
 
+// evo's associate_trajectories: (1) each stamp of the shorter trajectory is matched
+// to its nearest stamp of the longer within max_diff; (2) each matched stamp of the
+// longer is matched back to its nearest stamp of the shorter. Both passes run in one
+// loop, since pass 2 visits the matches of pass 1 in the same ascending order.
 Association AssociateNearest(const Trajectory& ref, const Trajectory& est, double max_diff,
                              double offset) {
   // As evo: traj_1 = reference, traj_2 = estimate (offset applies to traj_2).
@@ -54,21 +50,18 @@ Association AssociateNearest(const Trajectory& ref, const Trajectory& est, doubl
   const std::vector<double>& short_stamps = est_longer ? ref.stamps : est.stamps;
   const std::vector<double>& long_stamps = est_longer ? est.stamps : ref.stamps;
   const double offset_long = est_longer ? offset : -offset;
-
-  // 1. short -> long
-  const auto first = MatchingTimeIndices(short_stamps, long_stamps, max_diff, offset_long);
-  std::vector<double> reduced_long;
-  reduced_long.reserve(first.size());
-  for (const auto& m : first) reduced_long.push_back(long_stamps[m.second]);
-  // 2. reduced long -> short
-  const auto second = MatchingTimeIndices(reduced_long, short_stamps, max_diff, -offset_long);
+  NearestStamp in_long(long_stamps, offset_long);
+  NearestStamp in_short(short_stamps, -offset_long);
 
   Association out;
-  out.ref_indices.reserve(second.size());
-  out.est_indices.reserve(second.size());
-  for (const auto& m : second) {
-    const size_t long_index = first[m.first].second;
-    const size_t short_index = m.second;
+  out.ref_indices.reserve(short_stamps.size());
+  out.est_indices.reserve(short_stamps.size());
+  for (const double query : short_stamps) {
+    const size_t long_index = in_long.Find(query);
+    if (!(std::abs(in_long.Shifted(long_index) - query) <= max_diff)) continue;
+    const double back_query = long_stamps[long_index];
+    const size_t short_index = in_short.Find(back_query);
+    if (!(std::abs(in_short.Shifted(short_index) - back_query) <= max_diff)) continue;
     out.ref_indices.push_back(est_longer ? short_index : long_index);
     out.est_indices.push_back(est_longer ? long_index : short_index);
   }

@@ -69,25 +69,28 @@ AteResult ComputeAte(const Trajectory& ref, const Trajectory& est, const AteOpti
                      const std::string& ref_name, const std::string& est_name) {
   AteResult result;
   result.association = Associate(ref, est, options.association, ref_name, est_name);
-  result.ref = ref.Select(result.association.ref_indices);
-  const Trajectory est_assoc = est.Select(result.association.est_indices);
-  result.alignment = ComputeAlignment(result.ref, est_assoc, options.alignment, options.n_to_align);
-  result.est_aligned = ApplyAlignment(result.alignment, est_assoc);
+  const Association& a = result.association;
+  result.alignment = ComputeAlignment(ref, est, a, options.alignment, options.n_to_align);
+  const Sim3& S = result.alignment;
 
-  const size_t n = result.ref.size();
+  const size_t n = a.size();
   result.errors.resize(n);
   if (options.relation == PoseRelation::kTranslationPart) {
     // positions only, as evo does for the translation part
-    for (size_t i = 0; i < n; ++i) {
-      result.errors[i] = (result.est_aligned.positions[i] - result.ref.positions[i]).norm();
+    for (size_t k = 0; k < n; ++k) {
+      result.errors[k] = (S * est.positions[a.est_indices[k]] - ref.positions[a.ref_indices[k]]).norm();
     }
   } else {
-    for (size_t i = 0; i < n; ++i) {
-      const Pose3 E = result.est_aligned.pose(i).inverse() * result.ref.pose(i);
-      result.errors[i] = PoseErrorValue(E, options.relation);
+    for (size_t k = 0; k < n; ++k) {
+      const Pose3 E = S.Apply(est.pose(a.est_indices[k])).inverse() * ref.pose(a.ref_indices[k]);
+      result.errors[k] = PoseErrorValue(E, options.relation);
     }
   }
   result.stats = ComputeStatistics(result.errors);
+  if (options.keep_trajectories) {
+    result.ref = ref.Select(a.ref_indices);
+    result.est_aligned = ApplyAlignment(S, est.Select(a.est_indices));
+  }
   return result;
 }
 
@@ -249,9 +252,9 @@ RpeResult ComputeRpe(const Trajectory& ref, const Trajectory& est, const RpeOpti
   options.Check();
   RpeResult result;
   result.association = Associate(ref, est, options.association, ref_name, est_name);
+  result.alignment = ComputeAlignment(ref, est, result.association, options.alignment, options.n_to_align);
   const Trajectory ref_assoc = ref.Select(result.association.ref_indices);
   const Trajectory est_assoc = est.Select(result.association.est_indices);
-  result.alignment = ComputeAlignment(ref_assoc, est_assoc, options.alignment, options.n_to_align);
   const Trajectory est_aligned = ApplyAlignment(result.alignment, est_assoc);
   result.pairs = RpePairs(est_aligned, options);
   result.translation_errors.reserve(result.pairs.size());

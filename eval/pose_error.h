@@ -46,13 +46,16 @@ struct AteOptions {
   AlignmentMode alignment = AlignmentMode::kSE3;
   long n_to_align = -1;  // the first N pairs estimate the alignment; <= 0: all
   PoseRelation relation = PoseRelation::kTranslationPart;
+  // Fill AteResult::ref and ::est_aligned (for saving and plotting); off, the
+  // translation ATE touches positions only and copies no trajectory.
+  bool keep_trajectories = true;
 };
 
 struct AteResult {
   Association association;
   Sim3 alignment;          // S_ref_est applied to the estimate
-  Trajectory ref;          // associated reference poses
-  Trajectory est_aligned;  // associated, aligned estimate (pair k at index k)
+  Trajectory ref;          // associated reference poses (if keep_trajectories)
+  Trajectory est_aligned;  // associated, aligned estimate, pair k at index k (if keep_trajectories)
   std::vector<double> errors;  // per pair, in the relation's unit
   ErrorStatistics stats;
 };
