@@ -19,7 +19,7 @@ done
 
 bash scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
-cmake -S . -B "$build_dir" "${cmake_args[@]}" -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+cmake -S . -B "$build_dir" "${cmake_args[@]}" -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli >/dev/null
 cmake --build "$build_dir" -j"$jobs"
 cd "$build_dir"
 ctest --output-on-failure -j"$jobs"

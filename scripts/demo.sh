@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The README's first command: sets up a fresh Debian 12 machine and runs the main job.
+#
+# Today the main job is trajectory evaluation: it builds mhslam and evaluates the
+# reference trajectories of ../shared/testdata (TUM RGB-D fr2_desk with ORB-SLAM2
+# estimates, as shipped with evo), read in place, and prints the results table.
+# Results go to out/demo/ (JSON per evaluation, table.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo=$(pwd)
+
+testdata=${MHSLAM_TESTDATA:-$repo/../shared/testdata}
+traj=$testdata/trajectories
+if [ ! -f "$traj/fr2_desk_groundtruth.txt" ]; then
+  echo "demo: the shared reference data is absent: expected $traj/fr2_desk_groundtruth.txt" >&2
+  echo "demo: (it lives in ../shared/testdata beside the checkout; set MHSLAM_TESTDATA to its folder)" >&2
+  exit 1
+fi
+
+bash scripts/install-deps.sh
+jobs=$(nproc 2>/dev/null || echo 2)
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli >/dev/null
+cmake --build build -j"$jobs" --target mhslam >/dev/null
+mhslam=$repo/build/apps/mhslam
+
+out=$repo/out/demo
+mkdir -p "$out"
+gt=$traj/fr2_desk_groundtruth.txt
+echo "demo: evaluating fr2_desk trajectories from $traj" >&2
+# evo_ape tum gt est --align
+"$mhslam" eval ate "$gt" "$traj/fr2_desk_ORB.txt" --align se3 --json "$out/orb_se3.json" -q 2>/dev/null
+# TUM evaluate_ate.py (greedy one-to-one association within 0.02 s)
+"$mhslam" eval ate "$gt" "$traj/fr2_desk_ORB.txt" --associate one-to-one --json "$out/orb_tum.json" -q 2>/dev/null
+# monocular keyframes: arbitrary scale, so Sim(3)
+"$mhslam" eval ate "$gt" "$traj/fr2_desk_ORB_kf_mono.txt" --align sim3 --json "$out/kf_mono_sim3.json" \
+  --save-aligned "$out/kf_mono_aligned.txt" -q 2>/dev/null
+# rotation error of the RGB-D estimate
+"$mhslam" eval ate "$gt" "$traj/fr2_desk_ORB.txt" -r angle_deg --json "$out/orb_angle.json" -q 2>/dev/null
+# drift per metre travelled
+"$mhslam" eval rpe "$gt" "$traj/fr2_desk_ORB.txt" --delta 1 --delta-unit m --json "$out/orb_rpe_1m.json" -q 2>/dev/null
+
+/usr/bin/python3 - "$out" <<'PY' | tee "$out/table.md"
+import json, os, sys
+out = sys.argv[1]
+rows = [
+    ("ORB-SLAM2 RGB-D, every frame", "orb_se3.json", "evo_ape --align"),
+    ("ORB-SLAM2 RGB-D, every frame", "orb_tum.json", "TUM evaluate_ate.py"),
+    ("ORB-SLAM2 monocular keyframes", "kf_mono_sim3.json", "evo_ape --align --correct_scale"),
+    ("ORB-SLAM2 RGB-D, rotation (deg)", "orb_angle.json", "evo_ape -r angle_deg --align"),
+]
+print("fr2_desk (TUM RGB-D) against motion-capture ground truth\n")
+print("| estimate | as | association | alignment | pairs | RMSE | mean | median | STD | max | scale |")
+print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+for name, f, like in rows:
+    j = json.load(open(os.path.join(out, f)))
+    unit = j["unit"] or "-"
+    print(f"| {name} | {like} | {j['association']} | {j['alignment']} | {j['pairs']} | "
+          f"{j['rmse']:.6f} {unit} | {j['mean']:.6f} | {j['median']:.6f} | {j['std']:.6f} | {j['max']:.6f} | {j['scale']:.6f} |")
+r = json.load(open(os.path.join(out, "orb_rpe_1m.json")))
+t, a = r["translation_m"], r["rotation_deg"]
+print(f"\nRPE over 1 m of path ({t['pairs']} pairs): translation RMSE {t['rmse']:.6f} m, "
+      f"rotation RMSE {a['rmse']:.4f} deg")
+PY
+echo "demo: results in $out" >&2
