@@ -141,6 +141,28 @@ TEST(TrajectoryIo, RepeatedStampKeepsFirstPoseWithWarning) {
   EXPECT_THAT(warnings[0], HasSubstr("traj.txt:2:"));
 }
 
+TEST(TrajectoryIo, StreamedFileAcrossChunksKeepsLineNumbers) {
+  // ReadTrajectory streams through a 1 MiB buffer: lines cut at chunk boundaries must
+  // parse, and an error far into the file must name its true line.
+  const Trajectory traj = MakeTrajectory(40000);
+  std::string text = "# a header\n# of two lines\n" + FormatTum(traj);
+  TempDir tmp;
+  const Trajectory back = ReadTrajectory(tmp.Write("big.txt", text));
+  ASSERT_EQ(back.size(), traj.size());
+  EXPECT_EQ(back.positions.back(), traj.positions.back());
+  // break line 35002 (pose 35000)
+  size_t pos = 0;
+  for (int line = 1; line < 35002; ++line) pos = text.find('\n', pos) + 1;
+  text.insert(text.find(' ', pos), " extra");
+  try {
+    ReadTrajectory(tmp.Write("bad.txt", text));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 35002) << e.what();
+    EXPECT_THAT(e.what(), HasSubstr("found 9"));
+  }
+}
+
 TEST(TrajectoryIo, MissingFileIsAnInputError) {
   try {
     ReadTrajectory("/nonexistent/dir/traj.txt");
