@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/eval_cli.h"
+#include "apps/render_cli.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "mhslam 0.1.0");
   app.require_subcommand(1);
   mhslam::apps::AddEvalCommands(app);
+  mhslam::apps::AddRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

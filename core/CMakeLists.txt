@@ -1,8 +1,10 @@
 add_library(mhslam_core
+  aruco_dictionary.cpp
   calibration.cpp
   error.cpp
   file_util.cpp
   pose.cpp
+  progress.cpp
   trajectory.cpp
   trajectory_io.cpp)
 add_library(mhslam::core ALIAS mhslam_core)

@@ -5,7 +5,8 @@ add_library(mhslam_testing STATIC testing.cpp)
 target_link_libraries(mhslam_testing PUBLIC mhslam_core GTest::gtest GTest::gmock PRIVATE mhslam_warnings)
 target_compile_definitions(mhslam_testing PUBLIC
   MHSLAM_TESTDATA_DIR="${MHSLAM_TESTDATA_DIR}"
-  MHSLAM_CLI="$<TARGET_FILE:mhslam>")
+  MHSLAM_CLI="$<TARGET_FILE:mhslam>"
+  MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 function(mhslam_test name)
   add_executable(${name} ${name}.cpp)
@@ -20,5 +21,7 @@ mhslam_test(associate_test mhslam_eval)
 mhslam_test(align_test mhslam_eval)
 mhslam_test(pose_error_test mhslam_eval)
 mhslam_test(evo_reference_test mhslam_eval)
+mhslam_test(synth_scene_test mhslam_synth)
+mhslam_test(synth_render_test mhslam_synth opencv_aruco opencv_calib3d opencv_imgproc)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)

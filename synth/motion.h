@@ -1,0 +1,70 @@
+// The robot's motion: waypoints -> a smooth, time-parameterised trajectory.
+//
+// Consecutive position waypoints form one walking leg: a polyline whose corners are
+// rounded by quadratic Bezier blends (continuous tangent), walked from rest to rest
+// with a trapezoidal speed profile (continuous velocity, acceleration bounded by
+// TrajectoryOptions::acceleration). Turns on the spot follow a cosine yaw profile
+// whose peak rate is yaw_rate_deg; pauses hold still. With heading "path" the body
+// faces along the path, and a turn on the spot is inserted where a leg starts in
+// another direction than the body faces. A trot-like oscillation (vertical, roll,
+// pitch), scaled by the walking speed, rides on top. The camera is mounted at
+// mount_forward ahead of and mount_height above the body centre, pitched by
+// mount_pitch_deg.
+//
+// Frames: body x forward, y left, z up; camera OpenCV (x right, y down, z forward).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/pose.h"
+#include "synth/scene.h"
+
+namespace mhslam::synth {
+
+class Motion {
+ public:
+  explicit Motion(const TrajectoryOptions& options);
+
+  double duration() const { return duration_; }  // seconds
+  // Poses at time t (seconds from the start; clamped to [0, duration]).
+  Pose3 T_w_body(double t) const;
+  Pose3 T_w_c(double t) const;
+  // Planar body position (metres) and walking speed (m/s) at t.
+  Eigen::Vector2d Position(double t) const;
+  double Speed(double t) const;
+  // The body path sampled every `step` metres (and at every stop).
+  std::vector<Eigen::Vector2d> SamplePath(double step) const;
+  double PathLength() const;
+
+ private:
+  struct Leg {
+    enum Kind { kWalk, kTurn, kPause } kind = kPause;
+    double t0 = 0.0, duration = 0.0;
+    double yaw0 = 0.0, yaw_delta = 0.0;  // radians (turns; the body yaw during pauses)
+    // walks: dense samples of the smoothed path, cumulative arc length, tangent yaw
+    std::vector<Eigen::Vector2d> points;
+    std::vector<double> s, yaw;
+    double length = 0.0, v_max = 0.0, accel = 0.0, t_acc = 0.0;
+    Eigen::Vector2d xy = Eigen::Vector2d::Zero();  // turns and pauses: where the body stands
+  };
+  struct State {
+    Eigen::Vector2d xy;
+    double yaw;
+    double speed;
+  };
+  State StateAt(double t) const;
+  double WalkDistance(const Leg& leg, double tau, double* speed) const;
+
+  TrajectoryOptions options_;
+  std::vector<Leg> legs_;
+  double duration_ = 0.0;
+  Pose3 T_body_cam_;
+};
+
+// Throws InputError (naming `scene.source`) when the camera path leaves the union
+// of the spaces or crosses a solid wall (it may pass through door openings).
+void CheckTrajectoryInFreeSpace(const Scene& scene, const SceneGeometry& geometry, const Motion& motion);
+
+}  // namespace mhslam::synth

@@ -1,0 +1,429 @@
+#include "synth/renderer.h"
+
+#include <embree3/rtcore.h>
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <cmath>
+#include <thread>
+
+#include <opencv2/calib3d.hpp>
+
+#include "core/aruco_dictionary.h"
+#include "core/error.h"
+#include "synth/texture.h"
+
+namespace mhslam::synth {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+uint64_t Mix(uint64_t x) {  // splitmix64 finaliser
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Counter-based random numbers: the same inputs give the same numbers on any thread.
+struct Rng {
+  uint64_t state;
+  Rng(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) : state(Mix(Mix(Mix(seed) ^ a) ^ b) ^ c) {}
+  float Uniform() {
+    state = Mix(state);
+    return static_cast<float>(state >> 40) * (1.0f / 16777216.0f);
+  }
+  float Gaussian() {
+    const float u1 = std::max(Uniform(), 1e-7f), u2 = Uniform();
+    return std::sqrt(-2.0f * std::log(u1)) * std::cos(6.2831853f * u2);
+  }
+};
+
+struct Surface {
+  int texture = 0;
+  int space = -1;               // lights of this space shade it (-1: all)
+  Eigen::Vector3f origin, u_axis, v_axis, normal;  // world; texture (0,0) at origin
+  float metres_per_tile_u = 1.0f, metres_per_tile_v = 1.0f;
+};
+
+struct PoseSample {
+  Eigen::Quaternionf q;
+  Eigen::Vector3f p;
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  const Scene& scene;
+  RTCDevice device = nullptr;
+  RTCScene rtc_scene = nullptr;
+  std::vector<Surface> surfaces;  // by Embree primID
+  std::vector<Texture> textures;
+  std::vector<std::vector<Light>> lights_by_space;
+  std::vector<Light> global_lights;
+  // normalised undistorted coordinates at pixel corners (W+1) x (H+1), or empty
+  std::vector<Eigen::Vector2f> undistort_grid;
+
+  explicit Impl(const Scene& s) : scene(s) {}
+  ~Impl() {
+    if (rtc_scene) rtcReleaseScene(rtc_scene);
+    if (device) rtcReleaseDevice(device);
+  }
+
+  void AddQuad(std::vector<Eigen::Vector3f>* vertices, const std::array<Eigen::Vector3d, 4>& c, const Surface& s) {
+    for (const auto& p : c) vertices->push_back(p.cast<float>());
+    surfaces.push_back(s);
+  }
+
+  void Build(const SceneGeometry& g) {
+    device = rtcNewDevice("threads=1");
+    if (!device) throw std::runtime_error("Embree: rtcNewDevice failed");
+    rtc_scene = rtcNewScene(device);
+    rtcSetSceneBuildQuality(rtc_scene, RTC_BUILD_QUALITY_HIGH);
+
+    std::map<std::string, int> material_texture;
+    auto texture_of = [&](const std::string& name) {
+      auto it = material_texture.find(name);
+      if (it != material_texture.end()) return it->second;
+      const Material* m = scene.FindMaterial(name);
+      MHSLAM_CHECK(m != nullptr, "material " << name);
+      textures.push_back(MakeMaterialTexture(*m));
+      material_texture[name] = static_cast<int>(textures.size()) - 1;
+      return static_cast<int>(textures.size()) - 1;
+    };
+    auto space_index = [&](const std::string& id) {
+      for (size_t i = 0; i < scene.spaces.size(); ++i) {
+        if (scene.spaces[i].id == id) return static_cast<int>(i);
+      }
+      return -1;
+    };
+
+    std::vector<Eigen::Vector3f> vertices;
+    for (const WallGeometry& w : g.walls) {
+      const Material* m = scene.FindMaterial(*w.material);
+      Surface s;
+      s.texture = texture_of(*w.material);
+      s.space = space_index(w.space);
+      s.origin = w.Point(0.0, w.height).cast<float>();
+      s.u_axis = w.axis.cast<float>();
+      s.v_axis = -Eigen::Vector3f::UnitZ();
+      s.normal = w.normal.cast<float>();
+      s.metres_per_tile_u = s.metres_per_tile_v = static_cast<float>(m->tile_m);
+      for (const Eigen::Vector4d& r : w.SolidRects()) {
+        AddQuad(&vertices, {w.Point(r[0], r[2]), w.Point(r[1], r[2]), w.Point(r[1], r[3]), w.Point(r[0], r[3])}, s);
+      }
+    }
+    for (size_t i = 0; i < scene.spaces.size(); ++i) {
+      const Space& sp = scene.spaces[i];
+      const Eigen::Vector3d a(sp.min.x(), sp.min.y(), 0), b(sp.max.x(), sp.min.y(), 0), c(sp.max.x(), sp.max.y(), 0),
+          d(sp.min.x(), sp.max.y(), 0);
+      const Eigen::Vector3d up(0, 0, sp.height);
+      Surface floor;
+      floor.texture = texture_of(sp.materials.floor);
+      floor.space = static_cast<int>(i);
+      floor.origin = Eigen::Vector3f::Zero();
+      floor.u_axis = Eigen::Vector3f::UnitX();
+      floor.v_axis = Eigen::Vector3f::UnitY();
+      floor.normal = Eigen::Vector3f::UnitZ();
+      floor.metres_per_tile_u = floor.metres_per_tile_v = static_cast<float>(scene.FindMaterial(sp.materials.floor)->tile_m);
+      AddQuad(&vertices, {a, b, c, d}, floor);
+      Surface ceiling = floor;
+      ceiling.texture = texture_of(sp.materials.ceiling);
+      ceiling.normal = -Eigen::Vector3f::UnitZ();
+      ceiling.metres_per_tile_u = ceiling.metres_per_tile_v =
+          static_cast<float>(scene.FindMaterial(sp.materials.ceiling)->tile_m);
+      AddQuad(&vertices, {a + up, b + up, c + up, d + up}, ceiling);
+      // ceiling fixtures on a grid
+      std::vector<Light> fixtures;
+      const double spacing = scene.lighting.fixture_spacing;
+      if (spacing > 0.0) {
+        const int nx = std::max(1, static_cast<int>(std::round((sp.max.x() - sp.min.x()) / spacing)));
+        const int ny = std::max(1, static_cast<int>(std::round((sp.max.y() - sp.min.y()) / spacing)));
+        for (int ix = 0; ix < nx; ++ix) {
+          for (int iy = 0; iy < ny; ++iy) {
+            Light l;
+            l.position = Eigen::Vector3d(sp.min.x() + (ix + 0.5) * (sp.max.x() - sp.min.x()) / nx,
+                                         sp.min.y() + (iy + 0.5) * (sp.max.y() - sp.min.y()) / ny, sp.height - 0.05);
+            l.intensity = scene.lighting.fixture_intensity;
+            fixtures.push_back(l);
+          }
+        }
+      }
+      lights_by_space.push_back(fixtures);
+    }
+    global_lights = scene.lighting.lights;
+    const auto dict = FindArucoDictionary(scene.marker_options.dictionary);
+    for (const MarkerGeometry& mg : g.markers) {
+      const double half = 0.5 * mg.size * (dict->cells() + 2.0 * scene.marker_options.margin_cells) / dict->cells();
+      const Eigen::Vector3d tl(-half, half, 0), tr(half, half, 0), br(half, -half, 0), bl(-half, -half, 0);
+      Surface s;
+      textures.push_back(MakeMarkerTexture(scene.marker_options.dictionary, mg.id, scene.marker_options.margin_cells));
+      s.texture = static_cast<int>(textures.size()) - 1;
+      const WallGeometry* w = g.FindWall(mg.wall);
+      s.space = w ? space_index(w->space) : -1;
+      s.origin = (mg.T_w_m * tl).cast<float>();
+      s.u_axis = mg.T_w_m.linear().col(0).cast<float>();
+      s.v_axis = -mg.T_w_m.linear().col(1).cast<float>();
+      s.normal = mg.T_w_m.linear().col(2).cast<float>();
+      s.metres_per_tile_u = s.metres_per_tile_v = static_cast<float>(2.0 * half);
+      AddQuad(&vertices, {mg.T_w_m * tl, mg.T_w_m * tr, mg.T_w_m * br, mg.T_w_m * bl}, s);
+    }
+
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_QUAD);
+    auto* vb = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertices.size()));
+    for (size_t i = 0; i < vertices.size(); ++i) {
+      vb[3 * i] = vertices[i].x();
+      vb[3 * i + 1] = vertices[i].y();
+      vb[3 * i + 2] = vertices[i].z();
+    }
+    auto* ib = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4, 4 * sizeof(unsigned), surfaces.size()));
+    for (size_t i = 0; i < 4 * surfaces.size(); ++i) ib[i] = static_cast<unsigned>(i);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(rtc_scene, geom);
+    rtcReleaseGeometry(geom);
+    rtcCommitScene(rtc_scene);
+
+    const CameraCalibration& k = scene.camera.calibration;
+    if (k.HasDistortion()) {
+      const int W = k.image_width, H = k.image_height;
+      std::vector<cv::Point2f> pts;
+      pts.reserve(static_cast<size_t>(W + 1) * (H + 1));
+      for (int y = 0; y <= H; ++y) {
+        for (int x = 0; x <= W; ++x) pts.emplace_back(x - 0.5f, y - 0.5f);
+      }
+      const cv::Matx33d K(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+      const cv::Vec<double, 5> D(k.distortion[0], k.distortion[1], k.distortion[2], k.distortion[3], k.distortion[4]);
+      std::vector<cv::Point2f> und;
+      cv::undistortPoints(pts, und, K, D, cv::noArray(), cv::noArray(),
+                          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-10));
+      undistort_grid.reserve(und.size());
+      for (const auto& p : und) undistort_grid.emplace_back(p.x, p.y);
+    }
+  }
+
+  // Normalised image coordinates (undistorted) of image point (x, y), pixels.
+  Eigen::Vector2f Normalised(float x, float y) const {
+    const CameraCalibration& k = scene.camera.calibration;
+    if (undistort_grid.empty()) {
+      return {(x - static_cast<float>(k.cx)) / static_cast<float>(k.fx), (y - static_cast<float>(k.cy)) / static_cast<float>(k.fy)};
+    }
+    const int W = k.image_width;
+    const float gx = std::clamp(x + 0.5f, 0.0f, static_cast<float>(W) - 1e-3f);
+    const float gy = std::clamp(y + 0.5f, 0.0f, static_cast<float>(k.image_height) - 1e-3f);
+    const int x0 = static_cast<int>(gx), y0 = static_cast<int>(gy);
+    const float fx = gx - x0, fy = gy - y0;
+    auto at = [&](int xi, int yi) { return undistort_grid[static_cast<size_t>(yi) * (W + 1) + xi]; };
+    return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+  }
+
+  Eigen::Vector3f Shade(const RTCRayHit& rh, float pixel_angle) const {
+    const Surface& s = surfaces[rh.hit.primID];
+    const Eigen::Vector3f org(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z), dir(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
+    const Eigen::Vector3f p = org + rh.ray.tfar * dir;
+    const Eigen::Vector3f rel = p - s.origin;
+    const float u = rel.dot(s.u_axis) / s.metres_per_tile_u, v = rel.dot(s.v_axis) / s.metres_per_tile_v;
+    const Texture& tex = textures[s.texture];
+    const float cos_view = std::max(0.2f, std::abs(s.normal.dot(dir)));
+    // the mip level follows the geometric mean of the footprint axes (the long axis
+    // grows with 1 / cos): isotropic filtering by the long axis over-blurs grazing edges
+    const float footprint_m = rh.ray.tfar * pixel_angle / std::sqrt(cos_view);
+    const Eigen::Vector3f albedo = tex.Sample(u, v, footprint_m * tex.width() / s.metres_per_tile_u);
+    float irradiance = static_cast<float>(scene.lighting.ambient);
+    auto add = [&](const Light& l) {
+      const Eigen::Vector3f d = l.position.cast<float>() - p;
+      const float dist2 = d.squaredNorm();
+      const Eigen::Vector3f dn = d / std::sqrt(dist2);
+      const float cos_surface = s.normal.dot(dn);
+      if (cos_surface <= 0.0f) return;
+      const float cos_fixture = std::max(0.0f, -dn.z());  // fixtures shine downwards
+      irradiance += static_cast<float>(l.intensity) * cos_surface * (0.3f + 0.7f * cos_fixture) / (dist2 + 0.25f);
+    };
+    if (s.space >= 0) {
+      for (const Light& l : lights_by_space[s.space]) add(l);
+    }
+    for (const Light& l : global_lights) add(l);
+    return albedo * irradiance;
+  }
+};
+
+Renderer::Renderer(const Scene& scene, const SceneGeometry& geometry) : impl_(std::make_unique<Impl>(scene)) {
+  impl_->Build(geometry);
+}
+
+Renderer::~Renderer() = default;
+
+std::optional<double> Renderer::Cast(const Eigen::Vector3d& origin_w, const Eigen::Vector3d& direction_w,
+                                     double max_range) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh{};
+  const Eigen::Vector3d d = direction_w.normalized();
+  rh.ray.org_x = static_cast<float>(origin_w.x());
+  rh.ray.org_y = static_cast<float>(origin_w.y());
+  rh.ray.org_z = static_cast<float>(origin_w.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = static_cast<float>(max_range);
+  rh.ray.mask = 0xffffffffu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->rtc_scene, &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  return static_cast<double>(rh.ray.tfar);
+}
+
+cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_index, FrameTimings* timings) const {
+  const Impl& im = *impl_;
+  const Scene& scene = im.scene;
+  const CameraCalibration& k = scene.camera.calibration;
+  const int W = k.image_width, H = k.image_height;
+  const SensorOptions& sensor = scene.sensor;
+  const double line_s = sensor.rolling_shutter && H > 1 ? scene.camera.readout_s / (H - 1) : 0.0;
+  const double exposure = sensor.motion_blur ? scene.camera.exposure_s : 0.0;
+  const int spp = scene.render.spp;
+  const int grid = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(spp))));
+
+  // Poses over the frame's whole exposure window, interpolated per sample.
+  const double t_begin = t - 0.5 * (H - 1) * line_s - 0.5 * exposure;
+  const double t_end = t + 0.5 * (H - 1) * line_s + 0.5 * exposure;
+  const int n_poses = t_end > t_begin ? 96 : 1;
+  std::vector<PoseSample> poses(n_poses);
+  for (int i = 0; i < n_poses; ++i) {
+    const double ti = n_poses == 1 ? t : t_begin + (t_end - t_begin) * i / (n_poses - 1);
+    const Pose3 T = motion.T_w_c(ti);
+    poses[i] = {Eigen::Quaterniond(T.linear()).cast<float>(), T.translation().cast<float>()};
+  }
+  auto pose_at = [&](double ts) -> PoseSample {
+    if (n_poses == 1) return poses[0];
+    const double f = std::clamp((ts - t_begin) / (t_end - t_begin), 0.0, 1.0) * (n_poses - 1);
+    const int i = std::min(static_cast<int>(f), n_poses - 2);
+    const float a = static_cast<float>(f - i);
+    Eigen::Quaternionf q1 = poses[i + 1].q;
+    if (poses[i].q.dot(q1) < 0.0f) q1.coeffs() = -q1.coeffs();
+    Eigen::Quaternionf q;
+    q.coeffs() = (1.0f - a) * poses[i].q.coeffs() + a * q1.coeffs();
+    q.normalize();
+    return {q, (1.0f - a) * poses[i].p + a * poses[i + 1].p};
+  };
+
+  const float pixel_angle = 1.0f / static_cast<float>(std::sqrt(k.fx * k.fy) * grid);
+  cv::Mat out(H, W, sensor.grey ? CV_8UC1 : CV_8UC3);
+  const double exposure_scale = scene.camera.exposure_s / 0.008;
+  const float inv_gamma = 1.0f / static_cast<float>(sensor.gamma);
+  const double r_max2 = std::max({k.cx * k.cx + k.cy * k.cy, (W - k.cx) * (W - k.cx) + k.cy * k.cy,
+                                  k.cx * k.cx + (H - k.cy) * (H - k.cy), (W - k.cx) * (W - k.cx) + (H - k.cy) * (H - k.cy)});
+
+  const int threads = scene.render.threads > 0 ? scene.render.threads
+                                               : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<FrameTimings> per_thread(threads);
+  const auto wall_start = Clock::now();
+  auto work = [&](int tid) {
+    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    std::vector<RTCRayHit> rays(static_cast<size_t>(W) * spp);
+    std::vector<Eigen::Vector3f> radiance(W);
+    FrameTimings& tm = per_thread[tid];
+    for (int y = tid; y < H; y += threads) {
+      const auto t0 = Clock::now();
+      for (int x = 0; x < W; ++x) {
+        Rng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 1);
+        for (int s = 0; s < spp; ++s) {
+          const int sx = s % grid, sy = s / grid;
+          const float px = x - 0.5f + (sx + rng.Uniform()) / grid;
+          const float py = y - 0.5f + (sy + rng.Uniform()) / grid;
+          const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + rng.Uniform()) / spp - 0.5) * exposure : 0.0);
+          const PoseSample pose = pose_at(ts);
+          const Eigen::Vector2f n = im.Normalised(px, py);
+          const Eigen::Vector3f d = (pose.q * Eigen::Vector3f(n.x(), n.y(), 1.0f)).normalized();
+          RTCRayHit& rh = rays[static_cast<size_t>(x) * spp + s];
+          rh.ray.org_x = pose.p.x();
+          rh.ray.org_y = pose.p.y();
+          rh.ray.org_z = pose.p.z();
+          rh.ray.dir_x = d.x();
+          rh.ray.dir_y = d.y();
+          rh.ray.dir_z = d.z();
+          rh.ray.tnear = 0.0f;
+          rh.ray.tfar = 1e4f;
+          rh.ray.time = 0.0f;
+          rh.ray.mask = 0xffffffffu;
+          rh.ray.id = 0;
+          rh.ray.flags = 0;
+          rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        }
+      }
+      rtcIntersect1M(im.rtc_scene, &ctx, rays.data(), static_cast<unsigned>(rays.size()), sizeof(RTCRayHit));
+      const auto t1 = Clock::now();
+      for (int x = 0; x < W; ++x) {
+        Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+        for (int s = 0; s < spp; ++s) {
+          const RTCRayHit& rh = rays[static_cast<size_t>(x) * spp + s];
+          if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) sum += im.Shade(rh, pixel_angle);
+        }
+        radiance[x] = sum / static_cast<float>(spp);
+      }
+      const auto t2 = Clock::now();
+      for (int x = 0; x < W; ++x) {
+        Eigen::Vector3f L = radiance[x] * static_cast<float>(sensor.gain * exposure_scale);
+        if (sensor.enabled) {
+          const double dx = x - k.cx, dy = y - k.cy;
+          L *= static_cast<float>(1.0 - sensor.vignetting * (dx * dx + dy * dy) / r_max2);
+        }
+        auto encode = [&](float signal, Rng& rng) {
+          // electrons: half the full well at unit radiance
+          float e = signal * 0.5f * static_cast<float>(sensor.full_well_e);
+          if (sensor.enabled) {
+            e += std::sqrt(std::max(e, 0.0f)) * rng.Gaussian() + static_cast<float>(sensor.read_noise_e) * rng.Gaussian();
+          }
+          const float v = std::clamp(e / static_cast<float>(sensor.full_well_e), 0.0f, 1.0f);
+          return static_cast<uint8_t>(std::lround(255.0f * (sensor.enabled ? std::pow(v, inv_gamma) : v)));
+        };
+        Rng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 2);
+        if (sensor.grey) {
+          out.at<uint8_t>(y, x) = encode(0.299f * L.x() + 0.587f * L.y() + 0.114f * L.z(), rng);
+        } else {
+          cv::Vec3b& px = out.at<cv::Vec3b>(y, x);  // BGR
+          px[2] = encode(L.x(), rng);
+          px[1] = encode(L.y(), rng);
+          px[0] = encode(L.z(), rng);
+        }
+      }
+      const auto t3 = Clock::now();
+      tm.trace_s += Seconds(t0, t1);
+      tm.shade_s += Seconds(t1, t2);
+      tm.sensor_s += Seconds(t2, t3);
+      tm.rays += rays.size();
+    }
+  };
+  if (threads == 1) {
+    work(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < threads; ++i) pool.emplace_back(work, i);
+    for (auto& th : pool) th.join();
+  }
+  if (timings) {
+    *timings = FrameTimings();
+    for (const FrameTimings& f : per_thread) {
+      timings->trace_s += f.trace_s;
+      timings->shade_s += f.shade_s;
+      timings->sensor_s += f.sensor_s;
+      timings->rays += f.rays;
+    }
+    timings->wall_s = Seconds(wall_start, Clock::now());
+  }
+  return out;
+}
+
+}  // namespace mhslam::synth

@@ -1,0 +1,163 @@
+// Scene files: every scene in scenes/ loads and validates; bad scenes get errors that
+// name the file, line and column and say what is wrong.
+#include <filesystem>
+
+#include "core/error.h"
+#include "synth/motion.h"
+#include "synth/scene_io.h"
+#include "tests/testing.h"
+
+namespace mhslam::synth {
+namespace {
+
+using ::testing::HasSubstr;
+
+const char* kRoom = R"(name: test_room
+spaces:
+  - id: room
+    min: [0, 0]
+    max: [4, 3]
+    doors:
+      - {wall: east, along: 1.5, width: 0.9}
+  - id: hall
+    min: [4, 0]
+    max: [8, 3]
+markers:
+  list:
+    - {id: 5, wall: room/north, along: 2.0, height: 1.5}
+    - {id: 6, wall: room/west, along: 1.5, height: 1.5}
+rooms:
+  - {id: 1, name: room, kind: room, walls: [room/north, room/south, room/west, room/east]}
+trajectory:
+  waypoints:
+    - [1.0, 1.5]
+    - [3.0, 1.5]
+)";
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const size_t pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  if (pos != std::string::npos) s.replace(pos, from.size(), to);
+  return s;
+}
+
+void ExpectSceneError(const std::string& text, const std::string& what, int line = -1) {
+  try {
+    ParseScene(text, "bad.yaml");
+    ADD_FAILURE() << "no error; expected: " << what;
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("bad.yaml")) << e.what();
+    EXPECT_THAT(e.what(), HasSubstr(what)) << e.what();
+    if (line >= 0) {
+      EXPECT_EQ(e.line(), line) << e.what();
+    }
+  }
+}
+
+TEST(Scenes, EveryShippedSceneLoads) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(MHSLAM_SOURCE_DIR) + "/scenes")) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    const Scene scene = LoadScene(entry.path().string());
+    EXPECT_FALSE(scene.spaces.empty());
+    EXPECT_GT(Motion(scene.trajectory).duration(), 1.0);
+    ++count;
+  }
+  EXPECT_GE(count, 1);
+}
+
+TEST(Scenes, GeometryOfAValidScene) {
+  const Scene scene = ParseScene(kRoom, "room.yaml");
+  const SceneGeometry g = BuildGeometry(scene);
+  const WallGeometry* north = g.FindWall("room/north");
+  ASSERT_NE(north, nullptr);
+  // the surface stands half a wall thickness inside the plan line y = 3
+  EXPECT_NEAR(north->normal.dot(Eigen::Vector3d(1, 3 - kWallHalfThickness, 1)) + north->d, 0.0, 1e-12);
+  EXPECT_EQ(north->normal, Eigen::Vector3d(0, -1, 0));
+  // the door is cut into room/east and into the facing hall/west
+  EXPECT_EQ(g.FindWall("room/east")->openings.size(), 1u);
+  EXPECT_EQ(g.FindWall("hall/west")->openings.size(), 1u);
+  EXPECT_EQ(g.FindWall("room/east")->SolidRects().size(), 3u);  // left, right, lintel
+  // marker frame: z = wall normal, y = up, x right as seen from the front
+  ASSERT_EQ(g.markers.size(), 2u);
+  const MarkerGeometry& m = g.markers[0];
+  EXPECT_THAT(m.T_w_m.linear().col(2), testing::IsNearMatrix(Eigen::Vector3d(0, -1, 0), 1e-12));
+  EXPECT_THAT(m.T_w_m.linear().col(1), testing::IsNearMatrix(Eigen::Vector3d(0, 0, 1), 1e-12));
+  EXPECT_NEAR(m.T_w_m.linear().determinant(), 1.0, 1e-12);
+  // ArUco corner order: top-left first; seen from inside, looking north, left is -x
+  EXPECT_LT(m.corners_w[0].x(), m.corners_w[1].x());
+  EXPECT_GT(m.corners_w[0].z(), m.corners_w[3].z());
+  // four-wall room centre (eq. 6) is the box centre
+  ASSERT_EQ(g.rooms.size(), 1u);
+  EXPECT_THAT(g.rooms[0].centre, testing::IsNearMatrix(Eigen::Vector3d(2.0, 1.5, 0.0), 1e-12));
+  EXPECT_EQ(g.rooms[0].markers.size(), 2u);
+}
+
+TEST(Scenes, CorridorCentreFollowsTheMarkers) {
+  const std::string text = Replace(kRoom, "  - {id: 1, name: room, kind: room, walls: [room/north, room/south, room/west, room/east]}",
+                                   "  - {id: 1, name: c, kind: corridor, walls: [room/north, room/south]}");
+  const SceneGeometry g = BuildGeometry(ParseScene(text, "c.yaml"));
+  // mid-plane y = 1.5; along the corridor and in height: the (one) marker's centre
+  EXPECT_NEAR(g.rooms[0].centre.y(), 1.5, 1e-12);
+  EXPECT_NEAR(g.rooms[0].centre.x(), 2.0, 1e-12);
+  EXPECT_NEAR(g.rooms[0].centre.z(), 1.5, 1e-12);
+}
+
+TEST(Scenes, BadScenesNameFileLineAndWhat) {
+  ExpectSceneError(Replace(kRoom, "    max: [4, 3]\n    doors", "    max: [4, 3]\n    hieght: 2\n    doors"),
+                   "column 5: spaces[0].hieght: unknown key (did you mean 'height'?)", 6);
+  ExpectSceneError(Replace(kRoom, "along: 2.0, height: 1.5", "along: 3.98, height: 1.5"), "off its wall");
+  ExpectSceneError(Replace(kRoom, "{id: 6,", "{id: 5,"), "duplicate marker id");
+  ExpectSceneError(Replace(kRoom, "{id: 6,", "{id: 600,"), "outside DICT_APRILTAG_36h11");
+  ExpectSceneError(Replace(kRoom, "along: 2.0, height: 1.5", "along: 2.1, height: 1.5}\n    - {id: 7, wall: room/north, along: 2.2, height: 1.5"),
+                   "overlaps marker");
+  ExpectSceneError(Replace(kRoom, "    - [3.0, 1.5]", "    - [6.0, 2.8]"), "goes through the wall");
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "trajectory:\n  mount_height: 3.0\n"), "leaves the free space");
+  ExpectSceneError(Replace(kRoom, "    max: [4, 3]", "    max: [-4, 3]"), "max must exceed min");
+  ExpectSceneError(Replace(kRoom, "name: test_room", "name: test_room\ncamera: {fps: 0}"), "fps must be positive");
+  ExpectSceneError(Replace(kRoom, "    min: [0, 0]", "    min: [0, zero]"), "expected a number", 4);
+  ExpectSceneError(Replace(kRoom, "    min: [0, 0]", "    min: [0, 0"), "not valid YAML");
+  ExpectSceneError(Replace(kRoom, "wall: room/west", "wall: room/up"), "unknown wall 'room/up'");
+  ExpectSceneError(Replace(kRoom, "kind: room, walls: [room/north, room/south, room/west, room/east]", "kind: room, walls: [room/north, room/south]"),
+                   "four walls");
+  ExpectSceneError(Replace(kRoom, "name: test_room", "name: test_room\nmarkers_x: 1"), "unknown key");
+}
+
+TEST(Motion, SmoothAndThroughTheWaypoints) {
+  TrajectoryOptions o;
+  o.waypoints.resize(4);
+  o.waypoints[0].xy = Eigen::Vector2d(0, 0);
+  o.waypoints[1].xy = Eigen::Vector2d(4, 0);
+  o.waypoints[2].turn_deg = 90.0;
+  o.waypoints[3].xy = Eigen::Vector2d(4, 3);
+  const Motion m(o);
+  EXPECT_GT(m.duration(), 7.0 / o.speed);
+  EXPECT_THAT(m.Position(0.0), testing::IsNearMatrix(Eigen::Vector2d(0, 0), 1e-9));
+  EXPECT_THAT(m.Position(m.duration()), testing::IsNearMatrix(Eigen::Vector2d(4, 3), 1e-9));
+  // continuous velocity, bounded acceleration: speed never jumps between samples
+  const double dt = 1e-3;
+  double prev_speed = 0.0, max_jump = 0.0, max_speed = 0.0;
+  Eigen::Vector2d prev = m.Position(0.0);
+  for (double t = dt; t <= m.duration(); t += dt) {
+    const Eigen::Vector2d p = m.Position(t);
+    const double speed = (p - prev).norm() / dt;
+    max_jump = std::max(max_jump, std::abs(speed - prev_speed));
+    max_speed = std::max(max_speed, speed);
+    prev = p;
+    prev_speed = speed;
+  }
+  EXPECT_LT(max_jump, 2.0 * o.acceleration * dt + 1e-3);
+  EXPECT_NEAR(max_speed, o.speed, 0.02);
+  // the body faces along the path, then turns left by 90 degrees on the spot
+  const Pose3 start = m.T_w_body(0.5), end = m.T_w_body(m.duration() - 0.1);
+  EXPECT_NEAR(start.linear().col(0).x(), 1.0, 1e-2);
+  EXPECT_NEAR(end.linear().col(0).y(), 1.0, 1e-2);
+  // camera axes: z forward along body x, y down
+  const Pose3 cam = m.T_w_c(0.5);
+  EXPECT_GT(cam.linear().col(2).x(), 0.99);
+  EXPECT_LT(cam.linear().col(1).z(), -0.99);
+}
+
+}  // namespace
+}  // namespace mhslam::synth
