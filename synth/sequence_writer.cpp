@@ -19,6 +19,7 @@
 #include "core/file_util.h"
 #include "core/progress.h"
 #include "core/trajectory_io.h"
+#include "synth/lidar.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
 
@@ -262,6 +263,11 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   }
   WriteFileAtomic((tmp / "images.txt").string(), images_txt);
   WriteTrajectory((tmp / "groundtruth.txt").string(), gt, TrajectoryFormat::kTum);
+  LidarStats lidar;
+  if (scene.lidar.enabled) {
+    const double t_last = o.start_s + (n_frames - 1) / fps;
+    WritePcd((tmp / "lidar.pcd").string(), SimulateLidar(scene, renderer, motion, o.start_s, t_last, 0.02, &lidar));
+  }
 
   summary.frames = n_frames;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
@@ -287,6 +293,10 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
                   {"trace_thread_s", trace},           {"shade_thread_s", shade},
                   {"sensor_thread_s", sensor},         {"png_encode_s", summary.encode_s},
                   {"mrays_per_s", summary.mrays_per_s}};
+  if (scene.lidar.enabled) {
+    j["lidar"] = {{"rays", lidar.rays}, {"returns", lidar.returns}, {"points", lidar.kept}, {"voxel_m", 0.02},
+                  {"seconds", lidar.seconds}};
+  }
   WriteFileAtomic((tmp / "render.json").string(), j.dump(2) + "\n");
 
   fs::remove_all(out_dir, ec);

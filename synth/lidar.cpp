@@ -1,0 +1,98 @@
+#include "synth/lidar.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+#include <unordered_set>
+
+#include "core/error.h"
+
+namespace mhslam::synth {
+namespace {
+
+uint64_t Mix(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+double Uniform(uint64_t& s) {
+  s = Mix(s);
+  return static_cast<double>(s >> 11) * (1.0 / 9007199254740992.0);
+}
+
+double Gaussian(uint64_t& s) {
+  const double u1 = std::max(Uniform(s), 1e-300), u2 = Uniform(s);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& renderer, const Motion& motion,
+                                           double t0, double t1, double voxel, LidarStats* stats) {
+  const LidarOptions& o = scene.lidar;
+  MHSLAM_CHECK(o.channels >= 1 && o.rate_hz > 0 && o.azimuth_step_deg > 0, "lidar options");
+  const auto start = std::chrono::steady_clock::now();
+  const int n_az = static_cast<int>(std::lround(360.0 / o.azimuth_step_deg));
+  const int n_sweeps = std::max(1, static_cast<int>(std::floor((t1 - t0) * o.rate_hz)) + 1);
+  const int threads = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::vector<Eigen::Vector3f>> per_sweep(n_sweeps);
+  std::vector<size_t> returns(threads, 0);
+  auto work = [&](int tid) {
+    for (int s = tid; s < n_sweeps; s += threads) {
+      std::vector<Eigen::Vector3f>& pts = per_sweep[s];
+      for (int a = 0; a < n_az; ++a) {
+        const double t = std::min(t1, t0 + (s + static_cast<double>(a) / n_az) / o.rate_hz);
+        const Pose3 T_w_b = motion.T_w_body(t);
+        const Eigen::Vector3d origin = T_w_b * Eigen::Vector3d(0, 0, o.height);
+        const double az = a * o.azimuth_step_deg * M_PI / 180.0;
+        for (int c = 0; c < o.channels; ++c) {
+          uint64_t rng = Mix(Mix(scene.render.seed ^ 0x11da4ULL) ^ (static_cast<uint64_t>(s) * n_az + a)) ^ c;
+          const double el = o.channels == 1 ? 0.0 : (-0.5 + static_cast<double>(c) / (o.channels - 1)) * o.fov_deg * M_PI / 180.0;
+          const Eigen::Vector3d d_b(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+          const Eigen::Vector3d d_w = T_w_b.linear() * d_b;
+          const auto hit = renderer.Cast(origin, d_w, o.max_range);
+          if (!hit) continue;
+          if (Uniform(rng) < o.dropout) continue;
+          ++returns[tid];
+          double noise = Gaussian(rng);
+          while (std::abs(noise) > 3.5) noise = Gaussian(rng);  // truncated at 3.5 sigma
+          const double range = *hit + o.range_noise * noise;
+          pts.push_back((origin + range * d_w).cast<float>());
+        }
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < threads; ++i) pool.emplace_back(work, i);
+  for (auto& th : pool) th.join();
+
+  // thin to one point per voxel, in firing order (deterministic)
+  std::vector<Eigen::Vector3f> out;
+  std::unordered_set<uint64_t> occupied;
+  size_t total = 0;
+  for (const auto& pts : per_sweep) {
+    total += pts.size();
+    for (const Eigen::Vector3f& p : pts) {
+      if (voxel > 0.0) {
+        const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / voxel)) + (1 << 20)) & 0x1fffff; };
+        const uint64_t key = (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
+        if (!occupied.insert(key).second) continue;
+      }
+      out.push_back(p);
+    }
+  }
+  if (stats) {
+    stats->rays = static_cast<size_t>(n_sweeps) * n_az * o.channels;
+    stats->returns = total;
+    stats->kept = out.size();
+    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  return out;
+}
+
+}  // namespace mhslam::synth
