@@ -16,6 +16,7 @@ void AddRenderCommand(CLI::App& app) {
     int frames = 0, spp = 0;
     double fps = 0, end = -1;
     long seed = -1;
+    bool grey = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("render", "render a scene into a sequence folder with exact ground truth");
@@ -29,10 +30,12 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--end", a->end, "last frame time, seconds (default: the trajectory's end)");
   cmd->add_option("--png-level", a->options.png_level, "zlib level of the PNG frames (0-9)")->capture_default_str();
   cmd->add_flag("--force", a->options.force, "render even if the folder is up to date");
+  cmd->add_flag("--grey", a->grey, "write 8-bit grey frames (faster to encode; what the SLAM reads)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {
     const std::string text = ReadFile(a->scene);
-    const synth::Scene scene = synth::ParseScene(text, a->scene);
+    synth::Scene scene = synth::ParseScene(text, a->scene);
+    if (a->grey) scene.sensor.grey = true;
     if (a->frames > 0) a->options.frames = a->frames;
     if (a->spp > 0) a->options.spp = a->spp;
     if (a->fps > 0) a->options.fps = a->fps;

@@ -2,3 +2,7 @@
 #   build/bench/ate_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 add_executable(ate_bench ate_bench.cpp)
 target_link_libraries(ate_bench PRIVATE mhslam_core mhslam_eval benchmark::benchmark Threads::Threads mhslam_warnings)
+
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE mhslam_synth opencv_imgcodecs opencv_imgproc benchmark::benchmark mhslam_warnings)
+target_compile_definitions(render_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

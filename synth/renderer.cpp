@@ -52,8 +52,8 @@ struct Surface {
 };
 
 struct PoseSample {
-  Eigen::Quaternionf q;
-  Eigen::Vector3f p;
+  Eigen::Matrix3f R;  // R_w_c
+  Eigen::Vector3f p;  // p_w_c
 };
 
 }  // namespace
@@ -223,18 +223,25 @@ struct Renderer::Impl {
     return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
   }
 
-  Eigen::Vector3f Shade(const RTCRayHit& rh, float pixel_angle) const {
-    const Surface& s = surfaces[rh.hit.primID];
-    const Eigen::Vector3f org(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z), dir(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
-    const Eigen::Vector3f p = org + rh.ray.tfar * dir;
+  // Albedo at the hit of the ray org + t dir on primitive `prim`, mip level from the
+  // sample footprint (pixel_angle radians a sample).
+  Eigen::Vector3f Albedo(const Eigen::Vector3f& p, const Eigen::Vector3f& dir, float t, unsigned prim,
+                         float pixel_angle) const {
+    const Surface& s = surfaces[prim];
     const Eigen::Vector3f rel = p - s.origin;
     const float u = rel.dot(s.u_axis) / s.metres_per_tile_u, v = rel.dot(s.v_axis) / s.metres_per_tile_v;
     const Texture& tex = textures[s.texture];
     const float cos_view = std::max(0.2f, std::abs(s.normal.dot(dir)));
     // the mip level follows the geometric mean of the footprint axes (the long axis
     // grows with 1 / cos): isotropic filtering by the long axis over-blurs grazing edges
-    const float footprint_m = rh.ray.tfar * pixel_angle / std::sqrt(cos_view);
-    const Eigen::Vector3f albedo = tex.Sample(u, v, footprint_m * tex.width() / s.metres_per_tile_u);
+    const float footprint_m = t * pixel_angle / std::sqrt(cos_view);
+    return tex.Sample(u, v, footprint_m * tex.width() / s.metres_per_tile_u);
+  }
+
+  // Irradiance (relative units) at point p of primitive `prim`: ambient plus the
+  // fixtures of its space (they shine downwards) and the global lights; no shadows.
+  float Irradiance(const Eigen::Vector3f& p, unsigned prim) const {
+    const Surface& s = surfaces[prim];
     float irradiance = static_cast<float>(scene.lighting.ambient);
     auto add = [&](const Light& l) {
       const Eigen::Vector3f d = l.position.cast<float>() - p;
@@ -242,14 +249,14 @@ struct Renderer::Impl {
       const Eigen::Vector3f dn = d / std::sqrt(dist2);
       const float cos_surface = s.normal.dot(dn);
       if (cos_surface <= 0.0f) return;
-      const float cos_fixture = std::max(0.0f, -dn.z());  // fixtures shine downwards
+      const float cos_fixture = std::max(0.0f, -dn.z());
       irradiance += static_cast<float>(l.intensity) * cos_surface * (0.3f + 0.7f * cos_fixture) / (dist2 + 0.25f);
     };
     if (s.space >= 0) {
       for (const Light& l : lights_by_space[s.space]) add(l);
     }
     for (const Light& l : global_lights) add(l);
-    return albedo * irradiance;
+    return irradiance;
   }
 };
 
@@ -294,24 +301,19 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   // Poses over the frame's whole exposure window, interpolated per sample.
   const double t_begin = t - 0.5 * (H - 1) * line_s - 0.5 * exposure;
   const double t_end = t + 0.5 * (H - 1) * line_s + 0.5 * exposure;
-  const int n_poses = t_end > t_begin ? 96 : 1;
+  // 1024 poses span the window (28 ms at the defaults: 27 us apart, 0.03 mm at 1 m/s);
+  // a sample takes the nearest.
+  const int n_poses = t_end > t_begin ? 1024 : 1;
   std::vector<PoseSample> poses(n_poses);
   for (int i = 0; i < n_poses; ++i) {
     const double ti = n_poses == 1 ? t : t_begin + (t_end - t_begin) * i / (n_poses - 1);
     const Pose3 T = motion.T_w_c(ti);
-    poses[i] = {Eigen::Quaterniond(T.linear()).cast<float>(), T.translation().cast<float>()};
+    poses[i] = {T.linear().cast<float>(), T.translation().cast<float>()};
   }
-  auto pose_at = [&](double ts) -> PoseSample {
+  auto pose_at = [&](double ts) -> const PoseSample& {
     if (n_poses == 1) return poses[0];
     const double f = std::clamp((ts - t_begin) / (t_end - t_begin), 0.0, 1.0) * (n_poses - 1);
-    const int i = std::min(static_cast<int>(f), n_poses - 2);
-    const float a = static_cast<float>(f - i);
-    Eigen::Quaternionf q1 = poses[i + 1].q;
-    if (poses[i].q.dot(q1) < 0.0f) q1.coeffs() = -q1.coeffs();
-    Eigen::Quaternionf q;
-    q.coeffs() = (1.0f - a) * poses[i].q.coeffs() + a * q1.coeffs();
-    q.normalize();
-    return {q, (1.0f - a) * poses[i].p + a * poses[i + 1].p};
+    return poses[static_cast<int>(f + 0.5)];
   };
 
   const float pixel_angle = 1.0f / static_cast<float>(std::sqrt(k.fx * k.fy) * grid);
@@ -325,14 +327,36 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
                                                : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::vector<FrameTimings> per_thread(threads);
   const auto wall_start = Clock::now();
+  // Sensor model tables: the tone curve on 2^14 signal levels, and standard normal
+  // numbers drawn by hashed index (one hash a pixel feeds its three channels).
+  constexpr int kToneLevels = 1 << 14;
+  std::vector<uint8_t> tone(kToneLevels + 1);
+  for (int i = 0; i <= kToneLevels; ++i) {
+    const float v = static_cast<float>(i) / kToneLevels;
+    tone[i] = static_cast<uint8_t>(std::lround(255.0f * (sensor.enabled ? std::pow(v, inv_gamma) : v)));
+  }
+  static const std::vector<float> normal_table = [] {
+    std::vector<float> table(1 << 16);
+    Rng rng(12345, 0, 0, 0);
+    for (float& v : table) v = rng.Gaussian();
+    return table;
+  }();
+  const float full_well = static_cast<float>(sensor.full_well_e);
+  const float read_var = static_cast<float>(sensor.read_noise_e * sensor.read_noise_e);
+  const float signal_scale = static_cast<float>(sensor.gain * exposure_scale) * 0.5f;  // half the well at unit radiance
+
   auto work = [&](int tid) {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    std::vector<RTCRayHit> rays(static_cast<size_t>(W) * spp);
+    // a row's samples in 16-wide packets: sample k = x * spp + s is lane k % 16 of packet k / 16
+    const size_t n_samples = static_cast<size_t>(W) * spp;
+    std::vector<RTCRayHit16> packets((n_samples + 15) / 16);
     std::vector<Eigen::Vector3f> radiance(W);
+    std::vector<float> vignette(W, 1.0f);
+    alignas(64) int valid[16];
     FrameTimings& tm = per_thread[tid];
     for (int y = tid; y < H; y += threads) {
       const auto t0 = Clock::now();
@@ -343,67 +367,90 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
           const float px = x - 0.5f + (sx + rng.Uniform()) / grid;
           const float py = y - 0.5f + (sy + rng.Uniform()) / grid;
           const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + rng.Uniform()) / spp - 0.5) * exposure : 0.0);
-          const PoseSample pose = pose_at(ts);
+          const PoseSample& pose = pose_at(ts);
           const Eigen::Vector2f n = im.Normalised(px, py);
-          const Eigen::Vector3f d = (pose.q * Eigen::Vector3f(n.x(), n.y(), 1.0f)).normalized();
-          RTCRayHit& rh = rays[static_cast<size_t>(x) * spp + s];
-          rh.ray.org_x = pose.p.x();
-          rh.ray.org_y = pose.p.y();
-          rh.ray.org_z = pose.p.z();
-          rh.ray.dir_x = d.x();
-          rh.ray.dir_y = d.y();
-          rh.ray.dir_z = d.z();
-          rh.ray.tnear = 0.0f;
-          rh.ray.tfar = 1e4f;
-          rh.ray.time = 0.0f;
-          rh.ray.mask = 0xffffffffu;
-          rh.ray.id = 0;
-          rh.ray.flags = 0;
-          rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-          rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+          const Eigen::Vector3f d = (pose.R * Eigen::Vector3f(n.x(), n.y(), 1.0f)).normalized();
+          const size_t idx = static_cast<size_t>(x) * spp + s;
+          RTCRayHit16& P = packets[idx / 16];
+          const int l = static_cast<int>(idx % 16);
+          P.ray.org_x[l] = pose.p.x();
+          P.ray.org_y[l] = pose.p.y();
+          P.ray.org_z[l] = pose.p.z();
+          P.ray.dir_x[l] = d.x();
+          P.ray.dir_y[l] = d.y();
+          P.ray.dir_z[l] = d.z();
+          P.ray.tnear[l] = 0.0f;
+          P.ray.tfar[l] = 1e4f;
+          P.ray.time[l] = 0.0f;
+          P.ray.mask[l] = 0xffffffffu;
+          P.ray.id[l] = 0;
+          P.ray.flags[l] = 0;
+          P.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+          P.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
         }
       }
-      rtcIntersect1M(im.rtc_scene, &ctx, rays.data(), static_cast<unsigned>(rays.size()), sizeof(RTCRayHit));
+      for (size_t p = 0; p < packets.size(); ++p) {
+        const size_t lanes = std::min<size_t>(16, n_samples - 16 * p);
+        for (int l = 0; l < 16; ++l) valid[l] = static_cast<size_t>(l) < lanes ? -1 : 0;
+        rtcIntersect16(valid, im.rtc_scene, &ctx, &packets[p]);
+      }
       const auto t1 = Clock::now();
       for (int x = 0; x < W; ++x) {
         Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+        unsigned lit_prim = RTC_INVALID_GEOMETRY_ID;
+        float lit = 0.0f;
         for (int s = 0; s < spp; ++s) {
-          const RTCRayHit& rh = rays[static_cast<size_t>(x) * spp + s];
-          if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) sum += im.Shade(rh, pixel_angle);
+          const size_t idx = static_cast<size_t>(x) * spp + s;
+          const RTCRayHit16& P = packets[idx / 16];
+          const int l = static_cast<int>(idx % 16);
+          if (P.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+          const unsigned prim = P.hit.primID[l];
+          const Eigen::Vector3f dir(P.ray.dir_x[l], P.ray.dir_y[l], P.ray.dir_z[l]);
+          const Eigen::Vector3f hit = Eigen::Vector3f(P.ray.org_x[l], P.ray.org_y[l], P.ray.org_z[l]) + P.ray.tfar[l] * dir;
+          // lighting varies over metres, not within a pixel: once a pixel and surface
+          if (prim != lit_prim) {
+            lit_prim = prim;
+            lit = im.Irradiance(hit, prim);
+          }
+          sum += lit * im.Albedo(hit, dir, P.ray.tfar[l], prim, pixel_angle);
         }
         radiance[x] = sum / static_cast<float>(spp);
       }
       const auto t2 = Clock::now();
-      for (int x = 0; x < W; ++x) {
-        Eigen::Vector3f L = radiance[x] * static_cast<float>(sensor.gain * exposure_scale);
-        if (sensor.enabled) {
-          const double dx = x - k.cx, dy = y - k.cy;
-          L *= static_cast<float>(1.0 - sensor.vignetting * (dx * dx + dy * dy) / r_max2);
+      if (sensor.enabled) {
+        const double dy = y - k.cy;
+        for (int x = 0; x < W; ++x) {
+          const double dx = x - k.cx;
+          vignette[x] = static_cast<float>(1.0 - sensor.vignetting * (dx * dx + dy * dy) / r_max2);
         }
-        auto encode = [&](float signal, Rng& rng) {
-          // electrons: half the full well at unit radiance
-          float e = signal * 0.5f * static_cast<float>(sensor.full_well_e);
+      }
+      for (int x = 0; x < W; ++x) {
+        const Eigen::Vector3f L = radiance[x] * (signal_scale * vignette[x]);
+        uint64_t bits = Mix(Mix(Mix(scene.render.seed ^ 0x5e5503ULL) ^ frame_index) ^ (static_cast<uint64_t>(y) * W + x));
+        // electrons -> shot noise (variance = signal) + read noise, one normal draw each channel
+        auto encode = [&](float radiance_channel) {
+          float e = radiance_channel * full_well;
           if (sensor.enabled) {
-            e += std::sqrt(std::max(e, 0.0f)) * rng.Gaussian() + static_cast<float>(sensor.read_noise_e) * rng.Gaussian();
+            e += std::sqrt(std::max(e, 0.0f) + read_var) * normal_table[bits & 0xffff];
+            bits >>= 16;
           }
-          const float v = std::clamp(e / static_cast<float>(sensor.full_well_e), 0.0f, 1.0f);
-          return static_cast<uint8_t>(std::lround(255.0f * (sensor.enabled ? std::pow(v, inv_gamma) : v)));
+          const float v = std::clamp(e / full_well, 0.0f, 1.0f);
+          return tone[static_cast<int>(v * kToneLevels + 0.5f)];
         };
-        Rng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 2);
         if (sensor.grey) {
-          out.at<uint8_t>(y, x) = encode(0.299f * L.x() + 0.587f * L.y() + 0.114f * L.z(), rng);
+          out.at<uint8_t>(y, x) = encode(0.299f * L.x() + 0.587f * L.y() + 0.114f * L.z());
         } else {
           cv::Vec3b& px = out.at<cv::Vec3b>(y, x);  // BGR
-          px[2] = encode(L.x(), rng);
-          px[1] = encode(L.y(), rng);
-          px[0] = encode(L.z(), rng);
+          px[2] = encode(L.x());
+          px[1] = encode(L.y());
+          px[0] = encode(L.z());
         }
       }
       const auto t3 = Clock::now();
       tm.trace_s += Seconds(t0, t1);
       tm.shade_s += Seconds(t1, t2);
       tm.sensor_s += Seconds(t2, t3);
-      tm.rays += rays.size();
+      tm.rays += n_samples;
     }
   };
   if (threads == 1) {

@@ -198,7 +198,8 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   if (n_frames < 1) throw InputError("--frames must be at least 1");
 
   // The reuse key: everything that changes the output.
-  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.render.spp) + " " +
+  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " +
+                         std::to_string(scene.render.spp) + " " +
                          std::to_string(scene.render.seed) + " " + std::to_string(fps) + " " +
                          std::to_string(o.start_s) + " " + std::to_string(end) + " " + std::to_string(n_frames) + " " +
                          kRendererVersion;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
@@ -95,35 +96,60 @@ cv::Mat Posters(cv::RNG& rng, int size, const Eigen::Vector3d& wall, double cont
 
 Texture::Texture(const cv::Mat& base, bool wrap) : wrap_(wrap) {
   MHSLAM_CHECK(base.type() == CV_32FC3 && !base.empty(), "texture must be CV_32FC3");
-  levels_.push_back(base);
+  MHSLAM_CHECK(!wrap || ((base.cols & (base.cols - 1)) == 0 && (base.rows & (base.rows - 1)) == 0),
+               "a tiled texture needs power-of-two sides");
+  levels_.push_back(base.isContinuous() ? base : base.clone());
   while (levels_.back().cols > 4 && levels_.back().rows > 4) {
     cv::Mat next;
     cv::resize(levels_.back(), next, cv::Size(levels_.back().cols / 2, levels_.back().rows / 2), 0, 0, cv::INTER_AREA);
     levels_.push_back(next);
   }
+  for (const cv::Mat& m : levels_) view_.push_back({m.ptr<float>(0), m.cols, m.rows});
 }
 
+namespace {
+
+inline int FloorToInt(float x) {
+  const int i = static_cast<int>(x);
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+
+// floor(log2(x)) for x >= 1, from the float's exponent bits (no libm call).
+inline int FloorLog2(float x) {
+  uint32_t bits = 0;
+  std::memcpy(&bits, &x, sizeof(bits));
+  return static_cast<int>((bits >> 23) & 0xff) - 127;
+}
+
+}  // namespace
+
 Eigen::Vector3f Texture::Sample(float u, float v, float texels_per_sample) const {
-  const float lod = texels_per_sample > 1.0f ? std::log2(texels_per_sample) : 0.0f;
-  const int level = std::min(static_cast<int>(lod), static_cast<int>(levels_.size()) - 1);
-  const cv::Mat& img = levels_[level];
-  const int w = img.cols, h = img.rows;
-  float x = u * w - 0.5f, y = v * h - 0.5f;
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const int level = texels_per_sample > 1.0f ? std::min(FloorLog2(texels_per_sample), static_cast<int>(view_.size()) - 1) : 0;
+  const Level& L = view_[level];
+  const float x = u * L.w - 0.5f, y = v * L.h - 0.5f;
+  int x0 = FloorToInt(x), y0 = FloorToInt(y);
   const float fx = x - x0, fy = y - y0;
-  auto at = [&](int xi, int yi) -> const cv::Vec3f& {
-    if (wrap_) {
-      xi = ((xi % w) + w) % w;
-      yi = ((yi % h) + h) % h;
-    } else {
-      xi = std::clamp(xi, 0, w - 1);
-      yi = std::clamp(yi, 0, h - 1);
-    }
-    return img.at<cv::Vec3f>(yi, xi);
-  };
-  const cv::Vec3f c = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) +
-                      fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
-  return {c[0], c[1], c[2]};
+  int x1, y1;
+  if (wrap_) {  // power-of-two sizes: wrap with a mask (also for negative coordinates)
+    x0 &= L.w - 1;
+    y0 &= L.h - 1;
+    x1 = (x0 + 1) & (L.w - 1);
+    y1 = (y0 + 1) & (L.h - 1);
+  } else {
+    x1 = std::clamp(x0 + 1, 0, L.w - 1);
+    y1 = std::clamp(y0 + 1, 0, L.h - 1);
+    x0 = std::clamp(x0, 0, L.w - 1);
+    y0 = std::clamp(y0, 0, L.h - 1);
+  }
+  const float* r0 = L.data + static_cast<size_t>(y0) * L.w * 3;
+  const float* r1 = L.data + static_cast<size_t>(y1) * L.w * 3;
+  Eigen::Vector3f out;
+  for (int c = 0; c < 3; ++c) {
+    const float top = r0[x0 * 3 + c] + fx * (r0[x1 * 3 + c] - r0[x0 * 3 + c]);
+    const float bottom = r1[x0 * 3 + c] + fx * (r1[x1 * 3 + c] - r1[x0 * 3 + c]);
+    out[c] = top + fy * (bottom - top);
+  }
+  return out;
 }
 
 Texture MakeMaterialTexture(const Material& m, int size) {

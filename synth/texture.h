@@ -21,7 +21,12 @@ class Texture {
   int width() const { return levels_.front().cols; }
 
  private:
-  std::vector<cv::Mat> levels_;
+  struct Level {
+    const float* data;  // RGB, row-major, continuous
+    int w, h;
+  };
+  std::vector<cv::Mat> levels_;  // owns the pixels
+  std::vector<Level> view_;
   bool wrap_;
 };
 
