@@ -1,4 +1,5 @@
 // End-to-end checks of the `mhslam eval` command line: figures, outputs, exit status.
+#include <filesystem>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -83,6 +84,39 @@ TEST(Cli, BadInputExitsWithStatus2AndNamesTheProblem) {
     EXPECT_EQ(RunCli(c.args, &out, &err), 2) << c.args << "\n" << err;
     EXPECT_THAT(err, HasSubstr(c.expect)) << c.args;
   }
+}
+
+}  // namespace
+}  // namespace mhslam
+
+namespace mhslam {
+namespace {
+
+TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
+  TempDir tmp;
+  const std::string scene = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+  const std::string out = tmp.File("seq");
+  std::string stdout_text, err;
+  ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0) << err;
+  for (const char* f : {"camera.yaml", "rooms.yaml", "images.txt", "groundtruth.txt", "gt_map.yaml", "lidar.pcd",
+                        "render.json", "images/000000.png", "images/000005.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out + "/images/000006.png"));
+  const Trajectory gt = ReadTrajectory(out + "/groundtruth.txt");
+  EXPECT_EQ(gt.size(), 6u);
+  EXPECT_NEAR(gt.stamps[1] - gt.stamps[0], 1.0 / 30.0, 1e-12);
+  // no temporary folder is left behind
+  size_t entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(tmp.path())) entries += e.path().filename() != "stdout" && e.path().filename() != "stderr";
+  EXPECT_EQ(entries, 1u);
+  // the same scene and flags again: reused
+  ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0);
+  EXPECT_THAT(err, HasSubstr("up to date"));
+  // a bad scene: exit status 2, named
+  const std::string bad = tmp.Write("bad.yaml", "name: x\nspaces: []\ntrajectory: {waypoints: [[0, 0]]}\n");
+  EXPECT_EQ(RunCli("render " + Quoted(bad) + " -o " + Quoted(tmp.File("bad_out")), &stdout_text, &err), 2);
+  EXPECT_THAT(err, HasSubstr("bad.yaml"));
 }
 
 }  // namespace

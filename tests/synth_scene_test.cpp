@@ -3,7 +3,10 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include <map>
+
 #include "synth/motion.h"
+#include "synth/renderer.h"
 #include "synth/scene_io.h"
 #include "tests/testing.h"
 
@@ -157,6 +160,78 @@ TEST(Motion, SmoothAndThroughTheWaypoints) {
   const Pose3 cam = m.T_w_c(0.5);
   EXPECT_GT(cam.linear().col(2).x(), 0.99);
   EXPECT_LT(cam.linear().col(1).z(), -0.99);
+}
+
+}  // namespace
+}  // namespace mhslam::synth
+
+namespace mhslam::synth {
+namespace {
+
+Scene LoadPaperScene(const std::string& name) {
+  return LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+}
+
+// Times (10 Hz) at which each marker is in view: all corners in the image, facing the
+// camera within 75 degrees, within 5 m, not occluded.
+std::map<int, std::vector<double>> MarkerViews(const Scene& scene) {
+  const SceneGeometry g = BuildGeometry(scene);
+  const Motion motion(scene.trajectory);
+  const Renderer renderer(scene, g);
+  const CameraCalibration& k = scene.camera.calibration;
+  std::map<int, std::vector<double>> views;
+  for (double t = 0.0; t <= motion.duration(); t += 0.1) {
+    const Pose3 T_w_c = motion.T_w_c(t), T_c_w = T_w_c.inverse();
+    const Eigen::Vector3d cam = T_w_c.translation();
+    for (const MarkerGeometry& m : g.markers) {
+      const Eigen::Vector3d to_cam = cam - m.T_w_m.translation();
+      if (to_cam.norm() > 5.0 || m.T_w_m.linear().col(2).dot(to_cam.normalized()) < std::cos(75.0 * M_PI / 180.0)) continue;
+      bool ok = true;
+      for (const Eigen::Vector3d& c : m.corners_w) {
+        const Eigen::Vector3d p = T_c_w * c;
+        const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+        const auto hit = renderer.Cast(cam, c - cam, (c - cam).norm() + 1.0);
+        ok = ok && p.z() > 0.2 && u > 0 && v > 0 && u < k.image_width && v < k.image_height && hit &&
+             *hit > (c - cam).norm() - 0.01;
+      }
+      if (ok) views[m.id].push_back(t);
+    }
+  }
+  return views;
+}
+
+// Number of separate visits: runs of views with gaps under `gap` seconds.
+int Visits(const std::vector<double>& times, double gap) {
+  int visits = times.empty() ? 0 : 1;
+  for (size_t i = 1; i < times.size(); ++i) visits += times[i] - times[i - 1] > gap;
+  return visits;
+}
+
+TEST(PaperScenes, MarkerCountsAndLengthsOfTableI) {
+  const std::map<std::string, size_t> markers = {{"seq01", 35}, {"seq02", 35}, {"seq03", 26},
+                                                 {"seq04", 14}, {"seq05", 20}, {"seq06", 22}};
+  for (const auto& [name, count] : markers) {
+    SCOPED_TRACE(name);
+    const Scene scene = LoadPaperScene(name);
+    EXPECT_EQ(scene.markers.size(), count);
+    const double minutes = Motion(scene.trajectory).duration() / 60.0;
+    EXPECT_GE(minutes, 1.0);
+    EXPECT_LE(minutes, 4.0);
+    EXPECT_FALSE(scene.rooms.empty());
+  }
+}
+
+TEST(PaperScenes, Seq04SeesNoMarkerTwice) {
+  const auto views = MarkerViews(LoadPaperScene("seq04"));
+  EXPECT_GE(views.size(), 12u) << "most markers are seen at all";
+  for (const auto& [id, times] : views) EXPECT_EQ(Visits(times, 5.0), 1) << "marker " << id;
+}
+
+TEST(PaperScenes, Seq06RevisitsMarkers) {
+  const auto views = MarkerViews(LoadPaperScene("seq06"));
+  int revisited = 0;
+  for (const auto& [id, times] : views) revisited += Visits(times, 20.0) >= 2;
+  EXPECT_GE(revisited, 4);
 }
 
 }  // namespace
