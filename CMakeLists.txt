@@ -32,6 +32,12 @@ if(MHSLAM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# CMake helpers of the ROS packages (rosbag_storage) run Python with ament_package;
+# only Debian's python3 has it (a pyenv python3 may come first on PATH).
+if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the ROS CMake helpers")
+endif()
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core)

@@ -30,6 +30,7 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--end", a->end, "last frame time, seconds (default: the trajectory's end)");
   cmd->add_option("--png-level", a->options.png_level, "zlib level of the PNG frames (0-9)")->capture_default_str();
   cmd->add_flag("--force", a->options.force, "render even if the folder is up to date");
+  cmd->add_flag("--bag", a->options.bag, "also write the frames as a ROS1 bag (sequence.bag, D435 topics)");
   cmd->add_flag("--grey", a->grey, "write 8-bit grey frames (faster to encode; what the SLAM reads)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {

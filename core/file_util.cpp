@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
@@ -62,8 +63,13 @@ void WriteFileAtomic(const std::string& path, std::string_view content) {
 }
 
 void AppendDouble(std::string* out, double value) {
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  char buffer[64];
+  // fixed notation where it stays short (stamps like 1700000000.0333333 read as humans
+  // and every tool expect), the shortest general form otherwise; both round-trip
+  const double a = std::abs(value);
+  const bool fixed = a == 0.0 || (a >= 1e-4 && a < 1e16);
+  const auto result = fixed ? std::to_chars(buffer, buffer + sizeof(buffer), value, std::chars_format::fixed)
+                            : std::to_chars(buffer, buffer + sizeof(buffer), value);
   out->append(buffer, result.ptr);
 }
 

@@ -9,28 +9,9 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "synth/random.h"
 
 namespace mhslam::synth {
-namespace {
-
-uint64_t Mix(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-double Uniform(uint64_t& s) {
-  s = Mix(s);
-  return static_cast<double>(s >> 11) * (1.0 / 9007199254740992.0);
-}
-
-double Gaussian(uint64_t& s) {
-  const double u1 = std::max(Uniform(s), 1e-300), u2 = Uniform(s);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
-}
-
-}  // namespace
 
 std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& renderer, const Motion& motion,
                                            double t0, double t1, double voxel, LidarStats* stats) {
@@ -51,16 +32,16 @@ std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& r
         const Eigen::Vector3d origin = T_w_b * Eigen::Vector3d(0, 0, o.height);
         const double az = a * o.azimuth_step_deg * M_PI / 180.0;
         for (int c = 0; c < o.channels; ++c) {
-          uint64_t rng = Mix(Mix(scene.render.seed ^ 0x11da4ULL) ^ (static_cast<uint64_t>(s) * n_az + a)) ^ c;
+          HashRng rng(scene.render.seed ^ 0x11da4ULL, static_cast<uint64_t>(s), static_cast<uint64_t>(a), static_cast<uint64_t>(c));
           const double el = o.channels == 1 ? 0.0 : (-0.5 + static_cast<double>(c) / (o.channels - 1)) * o.fov_deg * M_PI / 180.0;
           const Eigen::Vector3d d_b(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
           const Eigen::Vector3d d_w = T_w_b.linear() * d_b;
           const auto hit = renderer.Cast(origin, d_w, o.max_range);
           if (!hit) continue;
-          if (Uniform(rng) < o.dropout) continue;
+          if (rng.UniformDouble() < o.dropout) continue;
           ++returns[tid];
-          double noise = Gaussian(rng);
-          while (std::abs(noise) > 3.5) noise = Gaussian(rng);  // truncated at 3.5 sigma
+          double noise = rng.Gaussian();
+          while (std::abs(noise) > 3.5) noise = rng.Gaussian();  // truncated at 3.5 sigma
           const double range = *hit + o.range_noise * noise;
           pts.push_back((origin + range * d_w).cast<float>());
         }

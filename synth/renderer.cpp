@@ -14,6 +14,7 @@
 
 #include "core/aruco_dictionary.h"
 #include "core/error.h"
+#include "synth/random.h"
 #include "synth/texture.h"
 
 namespace mhslam::synth {
@@ -22,27 +23,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
-
-uint64_t Mix(uint64_t x) {  // splitmix64 finaliser
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-// Counter-based random numbers: the same inputs give the same numbers on any thread.
-struct Rng {
-  uint64_t state;
-  Rng(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) : state(Mix(Mix(Mix(seed) ^ a) ^ b) ^ c) {}
-  float Uniform() {
-    state = Mix(state);
-    return static_cast<float>(state >> 40) * (1.0f / 16777216.0f);
-  }
-  float Gaussian() {
-    const float u1 = std::max(Uniform(), 1e-7f), u2 = Uniform();
-    return std::sqrt(-2.0f * std::log(u1)) * std::cos(6.2831853f * u2);
-  }
-};
 
 struct Surface {
   int texture = 0;
@@ -337,8 +317,8 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   }
   static const std::vector<float> normal_table = [] {
     std::vector<float> table(1 << 16);
-    Rng rng(12345, 0, 0, 0);
-    for (float& v : table) v = rng.Gaussian();
+    HashRng rng(12345, 0, 0, 0);
+    for (float& v : table) v = static_cast<float>(rng.Gaussian());
     return table;
   }();
   const float full_well = static_cast<float>(sensor.full_well_e);
@@ -361,7 +341,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
     for (int y = tid; y < H; y += threads) {
       const auto t0 = Clock::now();
       for (int x = 0; x < W; ++x) {
-        Rng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 1);
+        HashRng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 1);
         for (int s = 0; s < spp; ++s) {
           const int sx = s % grid, sy = s / grid;
           const float px = x - 0.5f + (sx + rng.Uniform()) / grid;

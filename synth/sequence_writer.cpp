@@ -19,6 +19,7 @@
 #include "core/file_util.h"
 #include "core/progress.h"
 #include "core/trajectory_io.h"
+#include "synth/bag_writer.h"
 #include "synth/lidar.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
@@ -198,7 +199,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   if (n_frames < 1) throw InputError("--frames must be at least 1");
 
   // The reuse key: everything that changes the output.
-  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " +
+  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " + std::to_string(o.bag) + " " +
                          std::to_string(scene.render.spp) + " " +
                          std::to_string(scene.render.seed) + " " + std::to_string(fps) + " " +
                          std::to_string(o.start_s) + " " + std::to_string(end) + " " + std::to_string(n_frames) + " " +
@@ -239,6 +240,8 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   double trace = 0, shade = 0, sensor = 0, render_wall = 0;
   uint64_t rays = 0;
   {
+    std::unique_ptr<BagWriter> bag;
+    if (o.bag) bag = std::make_unique<BagWriter>((tmp / "sequence.bag").string(), calib);
     FrameWriter writer(o.png_level);
     Progress progress("render " + scene.name, static_cast<size_t>(n_frames), o.quiet);
     for (int f = 0; f < n_frames; ++f) {
@@ -252,14 +255,18 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
       rays += tm.rays;
       char name[32];
       std::snprintf(name, sizeof(name), "images/%06d.png", f);
+      const double stamp_s = kStampEpoch + t;
+      const Pose3 T_w_c = motion.T_w_c(t);
+      if (bag) bag->Write(stamp_s, image, T_w_c);
       writer.Push((tmp / name).string(), std::move(image));
-      gt.Append(t, motion.T_w_c(t));
+      gt.Append(stamp_s, T_w_c);
       std::string stamp;
-      AppendDouble(&stamp, t);
+      AppendDouble(&stamp, stamp_s);
       images_txt += stamp + " " + name + "\n";
       progress.Update(static_cast<size_t>(f + 1));
     }
     writer.Close();
+    if (bag) bag->Close();
     summary.encode_s = writer.encode_s();
   }
   WriteFileAtomic((tmp / "images.txt").string(), images_txt);
@@ -290,6 +297,8 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   j["end_s"] = end;
   j["frames"] = n_frames;
   j["stamp_convention"] = "exposure midpoint of the centre image row";
+  j["stamp_offset_s"] = kStampEpoch;  // stamp = trajectory time + offset
+  j["bag"] = o.bag;
   j["timings"] = {{"wall_s", summary.seconds},         {"render_fps", summary.render_fps},
                   {"trace_thread_s", trace},           {"shade_thread_s", shade},
                   {"sensor_thread_s", sensor},         {"png_encode_s", summary.encode_s},

@@ -15,6 +15,10 @@
 namespace mhslam::synth {
 
 inline constexpr const char* kRendererVersion = "mhslam-synth-1";
+// Written stamps are the trajectory's clock plus this epoch (2023-11-14), as a real
+// recording's are: it keeps every stamp positive (ROS forbids time 0) and exercises
+// the precision of 1e9-second stamps in every reader.
+inline constexpr double kStampEpoch = 1700000000.0;  // seconds
 
 struct RenderSequenceOptions {
   std::string out_dir;
@@ -27,6 +31,7 @@ struct RenderSequenceOptions {
   int png_level = 1;               // zlib level of the PNG frames
   bool quiet = false;
   bool force = false;              // re-render even if the folder is up to date
+  bool bag = false;                // also write sequence.bag (ROS1)
 };
 
 struct RenderSummary {

@@ -105,7 +105,8 @@ TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
   EXPECT_FALSE(std::filesystem::exists(out + "/images/000006.png"));
   const Trajectory gt = ReadTrajectory(out + "/groundtruth.txt");
   EXPECT_EQ(gt.size(), 6u);
-  EXPECT_NEAR(gt.stamps[1] - gt.stamps[0], 1.0 / 30.0, 1e-12);
+  EXPECT_NEAR(gt.stamps[1] - gt.stamps[0], 1.0 / 30.0, 1e-6);
+  EXPECT_NEAR(gt.stamps[0], 1700000000.0, 1e-6);  // the stamp epoch
   // no temporary folder is left behind
   size_t entries = 0;
   for (const auto& e : std::filesystem::directory_iterator(tmp.path())) entries += e.path().filename() != "stdout" && e.path().filename() != "stderr";
