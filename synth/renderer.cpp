@@ -29,6 +29,8 @@ struct Surface {
   int space = -1;               // lights of this space shade it (-1: all)
   Eigen::Vector3f origin, u_axis, v_axis, normal;  // world; texture (0,0) at origin
   float metres_per_tile_u = 1.0f, metres_per_tile_v = 1.0f;
+  float tiles_per_metre_u = 1.0f, tiles_per_metre_v = 1.0f;  // reciprocals (set by Build)
+  float texels_per_metre = 1.0f;                              // base-level texels a metre
 };
 
 struct PoseSample {
@@ -48,6 +50,7 @@ struct Renderer::Impl {
   std::vector<Light> global_lights;
   // normalised undistorted coordinates at pixel corners (W+1) x (H+1), or empty
   std::vector<Eigen::Vector2f> undistort_grid;
+  float cx = 0, cy = 0, inv_fx = 1, inv_fy = 1;  // pinhole, for the undistorted case
 
   explicit Impl(const Scene& s) : scene(s) {}
   ~Impl() {
@@ -154,6 +157,11 @@ struct Renderer::Impl {
       AddQuad(&vertices, {mg.T_w_m * tl, mg.T_w_m * tr, mg.T_w_m * br, mg.T_w_m * bl}, s);
     }
 
+    for (Surface& sf : surfaces) {
+      sf.tiles_per_metre_u = 1.0f / sf.metres_per_tile_u;
+      sf.tiles_per_metre_v = 1.0f / sf.metres_per_tile_v;
+      sf.texels_per_metre = static_cast<float>(textures[sf.texture].width()) / sf.metres_per_tile_u;
+    }
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_QUAD);
     auto* vb = static_cast<float*>(
         rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertices.size()));
@@ -171,6 +179,10 @@ struct Renderer::Impl {
     rtcCommitScene(rtc_scene);
 
     const CameraCalibration& k = scene.camera.calibration;
+    cx = static_cast<float>(k.cx);
+    cy = static_cast<float>(k.cy);
+    inv_fx = static_cast<float>(1.0 / k.fx);
+    inv_fy = static_cast<float>(1.0 / k.fy);
     if (k.HasDistortion()) {
       const int W = k.image_width, H = k.image_height;
       std::vector<cv::Point2f> pts;
@@ -191,9 +203,7 @@ struct Renderer::Impl {
   // Normalised image coordinates (undistorted) of image point (x, y), pixels.
   Eigen::Vector2f Normalised(float x, float y) const {
     const CameraCalibration& k = scene.camera.calibration;
-    if (undistort_grid.empty()) {
-      return {(x - static_cast<float>(k.cx)) / static_cast<float>(k.fx), (y - static_cast<float>(k.cy)) / static_cast<float>(k.fy)};
-    }
+    if (undistort_grid.empty()) return {(x - cx) * inv_fx, (y - cy) * inv_fy};
     const int W = k.image_width;
     const float gx = std::clamp(x + 0.5f, 0.0f, static_cast<float>(W) - 1e-3f);
     const float gy = std::clamp(y + 0.5f, 0.0f, static_cast<float>(k.image_height) - 1e-3f);
@@ -209,13 +219,12 @@ struct Renderer::Impl {
                          float pixel_angle) const {
     const Surface& s = surfaces[prim];
     const Eigen::Vector3f rel = p - s.origin;
-    const float u = rel.dot(s.u_axis) / s.metres_per_tile_u, v = rel.dot(s.v_axis) / s.metres_per_tile_v;
-    const Texture& tex = textures[s.texture];
+    const float u = rel.dot(s.u_axis) * s.tiles_per_metre_u, v = rel.dot(s.v_axis) * s.tiles_per_metre_v;
     const float cos_view = std::max(0.2f, std::abs(s.normal.dot(dir)));
     // the mip level follows the geometric mean of the footprint axes (the long axis
     // grows with 1 / cos): isotropic filtering by the long axis over-blurs grazing edges
     const float footprint_m = t * pixel_angle / std::sqrt(cos_view);
-    return tex.Sample(u, v, footprint_m * tex.width() / s.metres_per_tile_u);
+    return textures[s.texture].Sample(u, v, footprint_m * s.texels_per_metre);
   }
 
   // Irradiance (relative units) at point p of primitive `prim`: ambient plus the
@@ -325,6 +334,8 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   const float read_var = static_cast<float>(sensor.read_noise_e * sensor.read_noise_e);
   const float signal_scale = static_cast<float>(sensor.gain * exposure_scale) * 0.5f;  // half the well at unit radiance
 
+  const uint64_t jitter_base = Mix(Mix(scene.render.seed ^ 0x7a11e5ULL) ^ frame_index);
+  const float inv_grid = 1.0f / static_cast<float>(grid);
   auto work = [&](int tid) {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
@@ -341,15 +352,21 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
     for (int y = tid; y < H; y += threads) {
       const auto t0 = Clock::now();
       for (int x = 0; x < W; ++x) {
-        HashRng rng(scene.render.seed, frame_index, static_cast<uint64_t>(y) * W + x, 1);
+        uint64_t pixel_hash = Mix(jitter_base ^ (static_cast<uint64_t>(y) * W + x));
         for (int s = 0; s < spp; ++s) {
+          // one hash a sample: three 21-bit uniforms (x, y jitter and time)
+          const uint64_t h = pixel_hash = Mix(pixel_hash);
+          constexpr float k21 = 1.0f / 2097152.0f;
+          const float jx = static_cast<float>(h & 0x1fffff) * k21, jy = static_cast<float>((h >> 21) & 0x1fffff) * k21;
+          const float jt = static_cast<float>((h >> 42) & 0x1fffff) * k21;
           const int sx = s % grid, sy = s / grid;
-          const float px = x - 0.5f + (sx + rng.Uniform()) / grid;
-          const float py = y - 0.5f + (sy + rng.Uniform()) / grid;
-          const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + rng.Uniform()) / spp - 0.5) * exposure : 0.0);
+          const float px = x - 0.5f + (sx + jx) * inv_grid;
+          const float py = y - 0.5f + (sy + jy) * inv_grid;
+          const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + jt) / spp - 0.5) * exposure : 0.0);
           const PoseSample& pose = pose_at(ts);
           const Eigen::Vector2f n = im.Normalised(px, py);
-          const Eigen::Vector3f d = (pose.R * Eigen::Vector3f(n.x(), n.y(), 1.0f)).normalized();
+          const Eigen::Vector3f d_raw = pose.R * Eigen::Vector3f(n.x(), n.y(), 1.0f);
+          const Eigen::Vector3f d = d_raw * (1.0f / std::sqrt(d_raw.squaredNorm()));
           const size_t idx = static_cast<size_t>(x) * spp + s;
           RTCRayHit16& P = packets[idx / 16];
           const int l = static_cast<int>(idx % 16);
