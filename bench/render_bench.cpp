@@ -86,7 +86,7 @@ void BM_Lidar10s(benchmark::State& state) {
   Fixture& f = Get("corridor_small");
   for (auto _ : state) {
     LidarStats stats;
-    const auto points = SimulateLidar(f.scene, f.renderer, f.motion, 0.0, 10.0, 0.02, &stats);
+    const auto points = SimulateLidar(f.scene, f.renderer, f.motion, 0.0, 10.0, 3000000, &stats);
     benchmark::DoNotOptimize(points.data());
     state.counters["Mrays/s"] = stats.rays / stats.seconds / 1e6;
   }

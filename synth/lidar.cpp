@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <thread>
-#include <unordered_set>
 
 #include "core/error.h"
 #include "synth/random.h"
@@ -14,13 +13,15 @@
 namespace mhslam::synth {
 
 std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& renderer, const Motion& motion,
-                                           double t0, double t1, double voxel, LidarStats* stats) {
+                                           double t0, double t1, size_t max_points, LidarStats* stats) {
   const LidarOptions& o = scene.lidar;
   MHSLAM_CHECK(o.channels >= 1 && o.rate_hz > 0 && o.azimuth_step_deg > 0, "lidar options");
   const auto start = std::chrono::steady_clock::now();
   const int n_az = static_cast<int>(std::lround(360.0 / o.azimuth_step_deg));
   const int n_sweeps = std::max(1, static_cast<int>(std::floor((t1 - t0) * o.rate_hz)) + 1);
   const int threads = std::max(1u, std::thread::hardware_concurrency());
+  const double rays = static_cast<double>(n_sweeps) * n_az * o.channels;
+  const double keep = std::min(1.0, static_cast<double>(max_points) / std::max(1.0, rays * (1.0 - o.dropout)));
   std::vector<std::vector<Eigen::Vector3f>> per_sweep(n_sweeps);
   std::vector<size_t> returns(threads, 0);
   auto work = [&](int tid) {
@@ -39,6 +40,7 @@ std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& r
           const auto hit = renderer.Cast(origin, d_w, o.max_range);
           if (!hit) continue;
           if (rng.UniformDouble() < o.dropout) continue;
+          if (keep < 1.0 && rng.UniformDouble() >= keep) continue;
           ++returns[tid];
           double noise = rng.Gaussian();
           while (std::abs(noise) > 3.5) noise = rng.Gaussian();  // truncated at 3.5 sigma
@@ -52,24 +54,15 @@ std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& r
   for (int i = 0; i < threads; ++i) pool.emplace_back(work, i);
   for (auto& th : pool) th.join();
 
-  // thin to one point per voxel, in firing order (deterministic)
   std::vector<Eigen::Vector3f> out;
-  std::unordered_set<uint64_t> occupied;
   size_t total = 0;
-  for (const auto& pts : per_sweep) {
-    total += pts.size();
-    for (const Eigen::Vector3f& p : pts) {
-      if (voxel > 0.0) {
-        const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / voxel)) + (1 << 20)) & 0x1fffff; };
-        const uint64_t key = (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
-        if (!occupied.insert(key).second) continue;
-      }
-      out.push_back(p);
-    }
-  }
+  for (const auto& pts : per_sweep) total += pts.size();
+  out.reserve(total);
+  for (const auto& pts : per_sweep) out.insert(out.end(), pts.begin(), pts.end());
   if (stats) {
     stats->rays = static_cast<size_t>(n_sweeps) * n_az * o.channels;
-    stats->returns = total;
+    stats->returns = 0;
+    for (size_t r : returns) stats->returns += r;
     stats->kept = out.size();
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }

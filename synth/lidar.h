@@ -25,7 +25,8 @@ struct LidarStats {
 
 // Points in the world frame (metres) from sweeps over [t0, t1] seconds.
 std::vector<Eigen::Vector3f> SimulateLidar(const Scene& scene, const Renderer& renderer, const Motion& motion,
-                                           double t0, double t1, double voxel = 0.02, LidarStats* stats = nullptr);
+                                           double t0, double t1, size_t max_points = 3000000,
+                                           LidarStats* stats = nullptr);
 
 // Writes a binary-compressed PCD (PCL, x y z float) atomically.
 void WritePcd(const std::string& path, const std::vector<Eigen::Vector3f>& points);

@@ -274,7 +274,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   LidarStats lidar;
   if (scene.lidar.enabled) {
     const double t_last = o.start_s + (n_frames - 1) / fps;
-    WritePcd((tmp / "lidar.pcd").string(), SimulateLidar(scene, renderer, motion, o.start_s, t_last, 0.02, &lidar));
+    WritePcd((tmp / "lidar.pcd").string(), SimulateLidar(scene, renderer, motion, o.start_s, t_last, 3000000, &lidar));
   }
 
   summary.frames = n_frames;
@@ -304,7 +304,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
                   {"sensor_thread_s", sensor},         {"png_encode_s", summary.encode_s},
                   {"mrays_per_s", summary.mrays_per_s}};
   if (scene.lidar.enabled) {
-    j["lidar"] = {{"rays", lidar.rays}, {"returns", lidar.returns}, {"points", lidar.kept}, {"voxel_m", 0.02},
+    j["lidar"] = {{"rays", lidar.rays}, {"returns", lidar.returns}, {"points", lidar.kept},
                   {"seconds", lidar.seconds}};
   }
   WriteFileAtomic((tmp / "render.json").string(), j.dump(2) + "\n");

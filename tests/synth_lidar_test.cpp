@@ -36,7 +36,7 @@ TEST(SynthLidar, PointsLieOnTrueSurfacesAndWallPlanesAreRecovered) {
   const Motion motion(scene.trajectory);
   const Renderer renderer(scene, g);
   LidarStats stats;
-  const auto points = SimulateLidar(scene, renderer, motion, 0.0, 6.0, 0.02, &stats);
+  const auto points = SimulateLidar(scene, renderer, motion, 0.0, 6.0, 3000000, &stats);
   ASSERT_GT(points.size(), 10000u);
   EXPECT_NEAR(static_cast<double>(stats.returns) / stats.rays, 1.0 - scene.lidar.dropout, 0.1);
   const double sigma = scene.lidar.range_noise;
