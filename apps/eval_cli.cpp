@@ -1,6 +1,7 @@
 #include "apps/eval_cli.h"
 
 #include <future>
+#include <cstdio>
 #include <iostream>
 #include <mutex>
 #include <memory>
@@ -10,6 +11,7 @@
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "eval/pose_error.h"
+#include "eval/reference_walls.h"
 #include "eval/report.h"
 
 namespace mhslam::apps {
@@ -91,6 +93,22 @@ void WriteOutputs(const CommonArgs& a, const std::string& text, const std::strin
   if (!a.quiet) std::cout << text << std::flush;
 }
 
+std::string PlanesJson(const std::vector<eval::ExtractedPlane>& planes, const std::string& cloud) {
+  std::string out = "{\n  \"cloud\": \"" + cloud + "\",\n  \"planes\": [";
+  for (size_t i = 0; i < planes.size(); ++i) {
+    const eval::ExtractedPlane& p = planes[i];
+    char buf[512];
+    std::snprintf(buf, sizeof(buf),
+                  "%s\n    {\"kind\": \"%s\", \"plane\": [%.9g, %.9g, %.9g, %.9g], \"centroid\": [%.6g, %.6g, %.6g], "
+                  "\"inliers\": %zu, \"rms_m\": %.6g, \"axis\": [%.6g, %.6g, %.6g], \"extent\": [%.6g, %.6g, %.6g, %.6g]}",
+                  i ? "," : "", eval::PlaneKindName(p.kind), p.normal.x(), p.normal.y(), p.normal.z(), p.d, p.centroid.x(),
+                  p.centroid.y(), p.centroid.z(), p.inliers, p.rms, p.axis.x(), p.axis.y(), p.axis.z(), p.s_min, p.s_max,
+                  p.z_min, p.z_max);
+    out += buf;
+  }
+  return out + "\n  ]\n}\n";
+}
+
 }  // namespace
 
 void AddEvalCommands(CLI::App& app) {
@@ -126,6 +144,37 @@ void AddEvalCommands(CLI::App& app) {
       WriteTrajectory(*save_aligned, result.est_aligned, TrajectoryFormat::kTum);
     }
     WriteOutputs(*ate, FormatAteText(report), FormatAteJson(report), FormatAteCsv(report));
+  });
+
+  // --- eval planes ---
+  struct PlanesArgs {
+    std::string cloud, json;
+    eval::PlaneExtractionOptions options;
+    bool quiet = false;
+  };
+  auto planes = std::make_shared<PlanesArgs>();
+  CLI::App* planes_cmd = eval_cmd->add_subcommand("planes", "reference walls, floor and ceiling from a point cloud (PCD/PLY)");
+  planes_cmd->add_option("CLOUD", planes->cloud, "point cloud, world frame, z up")->required();
+  planes_cmd->add_option("--voxel", planes->options.voxel, "voxel filter leaf, metres")->capture_default_str();
+  planes_cmd->add_option("--threshold", planes->options.distance_threshold, "RANSAC inlier distance, metres")
+      ->capture_default_str();
+  planes_cmd->add_option("--min-inliers", planes->options.min_inliers, "points a plane piece needs (after the voxel filter)")
+      ->capture_default_str();
+  planes_cmd->add_option("--cluster-tolerance", planes->options.cluster_tolerance, "gap splitting a plane into pieces, metres")
+      ->capture_default_str();
+  planes_cmd->add_option("--json", planes->json, "write the planes as JSON");
+  planes_cmd->add_flag("--quiet,-q", planes->quiet, "do not print the table");
+  planes_cmd->callback([planes] {
+    const auto points = eval::ReadPointCloud(planes->cloud);
+    const auto found = eval::ExtractPlanes(points, planes->options);
+    if (!planes->json.empty()) WriteFileAtomic(planes->json, PlanesJson(found, planes->cloud));
+    if (planes->quiet) return;
+    std::printf("%zu points, %zu planes\n%-10s %8s %8s %8s %9s %8s %7s  %s\n", points.size(), found.size(), "kind", "nx",
+                "ny", "nz", "d (m)", "inliers", "rms", "extent (m)");
+    for (const auto& p : found) {
+      std::printf("%-10s %8.4f %8.4f %8.4f %9.4f %8zu %7.4f  [%.2f, %.2f] x [%.2f, %.2f]\n", eval::PlaneKindName(p.kind),
+                  p.normal.x(), p.normal.y(), p.normal.z(), p.d, p.inliers, p.rms, p.s_min, p.s_max, p.z_min, p.z_max);
+    }
   });
 
   // --- eval rpe ---

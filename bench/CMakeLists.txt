@@ -6,3 +6,7 @@ target_link_libraries(ate_bench PRIVATE mhslam_core mhslam_eval benchmark::bench
 add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE mhslam_synth opencv_imgcodecs opencv_imgproc benchmark::benchmark mhslam_warnings)
 target_compile_definitions(render_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(planes_bench planes_bench.cpp)
+target_link_libraries(planes_bench PRIVATE mhslam_eval mhslam_synth benchmark::benchmark mhslam_warnings)
+target_compile_definitions(planes_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

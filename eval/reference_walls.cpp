@@ -151,12 +151,14 @@ int FloorSide(const std::vector<ExtractedPlane>& /*horizontal*/, const std::vect
 void RefineOnRaw(const std::vector<Eigen::Vector3f>& raw, double band, const Eigen::Vector3d& up, ExtractedPlane* p) {
   const bool wall = p->kind == PlaneKind::kWall;
   const Eigen::Vector3d second = wall ? up : Eigen::Vector3d(Eigen::Vector3d::UnitY());
+  // a regular stride keeps at most ~600k points: plenty for a plane, and bounded time
+  const size_t stride = std::max<size_t>(1, (raw.size() + 599999) / 600000);
   for (int iteration = 0; iteration < 2; ++iteration) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
     size_t n = 0;
-    for (const Eigen::Vector3f& qf : raw) {
-      const Eigen::Vector3d q = qf.cast<double>();
+    for (size_t i = 0; i < raw.size(); i += stride) {
+      const Eigen::Vector3d q = raw[i].cast<double>();
       if (std::abs(p->normal.dot(q) + p->d) > band) continue;
       const double s = p->axis.dot(q), z = second.dot(q);
       if (s < p->s_min - 0.05 || s > p->s_max + 0.05 || z < p->z_min - 0.05 || z > p->z_max + 0.05) continue;
@@ -172,10 +174,12 @@ void RefineOnRaw(const std::vector<Eigen::Vector3f>& raw, double band, const Eig
     if (wall) normal -= normal.dot(up) * up;
     normal.normalize();
     if (normal.dot(p->normal) < 0) normal = -normal;
+    // keep the first guess when the band caught other structure (clutter, a second level)
+    if (normal.dot(p->normal) < std::cos(2.0 * kDeg) || std::abs(normal.dot(mean) + p->d) > 0.5 * band) return;
     p->normal = normal;
     p->centroid = mean;
     p->d = -normal.dot(mean);
-    p->inliers = n;
+    p->inliers = n * stride;  // full-resolution points (estimated from the strided ones)
     p->rms = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
   }
 }

@@ -61,4 +61,9 @@ t, a = r["translation_m"], r["rotation_deg"]
 print(f"\nRPE over 1 m of path ({t['pairs']} pairs): translation RMSE {t['rmse']:.6f} m, "
       f"rotation RMSE {a['rmse']:.4f} deg")
 PY
+# A small synthetic sequence with exact ground truth, and its LiDAR reference walls.
+"$mhslam" render scenes/corridor_small.yaml -o "$out/corridor_small" --frames 90 --quiet
+echo
+echo "Rendered scenes/corridor_small.yaml (90 frames) into $out/corridor_small; walls of its LiDAR reference:"
+"$mhslam" eval planes "$out/corridor_small/lidar.pcd" --json "$out/corridor_small_planes.json"
 echo "demo: results in $out" >&2
