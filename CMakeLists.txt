@@ -47,6 +47,7 @@ find_package(CLI11 REQUIRED)
 add_subdirectory(core)
 add_subdirectory(eval)
 add_subdirectory(synth)
+add_subdirectory(slam)
 add_subdirectory(apps)
 
 if(MHSLAM_BUILD_TESTS)

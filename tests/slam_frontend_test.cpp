@@ -1,0 +1,159 @@
+// The SLAM's input and marker front end: real photos with published corners, rendered
+// frames with exact marker poses, and the sequence folder reader.
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "slam/marker_detector.h"
+#include "slam/sequence.h"
+#include "synth/motion.h"
+#include "synth/renderer.h"
+#include "synth/scene_io.h"
+#include "synth/sequence_writer.h"
+#include "tests/testing.h"
+
+namespace mhslam::slam {
+namespace {
+
+using ::testing::HasSubstr;
+
+// ../shared/testdata/README.md: the upstream test's calibration and asserted corners.
+TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
+  if (!testing::RequireTestdata("images/tag_01_d7_14cm.png")) return;
+  CameraCalibration k;
+  k.image_width = 1280;
+  k.image_height = 960;
+  k.fx = 1006.126285753055;
+  k.fy = 1004.015433012594;
+  k.cx = 655.8639244150409;
+  k.cy = 490.6140221242933;
+  k.distortion = {0.1349735087283542, -0.2335869827451621, 0.0006697030315075139, 0.004846737465872353, 0};
+  MarkerDetectorOptions o;
+  o.dictionary = "DICT_5X5_1000";
+  o.marker_size = 0.14;
+  const MarkerDetector detector(o, k);
+  struct Expected {
+    const char* file;
+    int id;
+    double c[8];
+  } expected[] = {
+      {"tag_01_d7_14cm.png", 1, {569.89917, 201.55890, 777.42560, 206.85025, 767.95856, 415.37830, 565.75311, 409.24496}},
+      {"tag_245-246_d7_14cm.png", 245, {307.68246, 157.38346, 545.10131, 167.04420, 540.11614, 403.27578, 305.64746, 395.01422}},
+      {"tag_245-246_d7_14cm.png", 246, {671.51892, 173.46070, 900.29650, 178.44973, 895.06933, 407.39855, 666.39910, 403.12911}},
+  };
+  double worst = 0.0;
+  for (const Expected& e : expected) {
+    const cv::Mat grey = cv::imread(testing::TestdataPath(std::string("images/") + e.file), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(grey.empty()) << e.file;
+    const auto found = detector.Detect(grey);
+    const auto it = std::find_if(found.begin(), found.end(), [&](const MarkerObservation& m) { return m.id == e.id; });
+    ASSERT_NE(it, found.end()) << e.file << " id " << e.id;
+    for (int c = 0; c < 4; ++c) {
+      const double err = (it->corners_px[c] - Eigen::Vector2d(e.c[2 * c], e.c[2 * c + 1])).norm();
+      worst = std::max(worst, err);
+      EXPECT_LT(err, 0.5) << e.file << " id " << e.id << " corner " << c;
+    }
+    // 14 cm at well under a metre: a sane pose in front of the camera
+    EXPECT_GT(it->T_c_m[0].translation().z(), 0.2);
+    EXPECT_LT(it->T_c_m[0].translation().z(), 1.5);
+  }
+  std::printf("worst corner difference to the published ones: %.3f px\n", worst);
+}
+
+// With the sensor's noise but without motion blur and rolling shutter (whose skew of
+// a moving robot's markers the SLAM resolves over views, not a single frame).
+TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
+  using namespace mhslam::synth;
+  Scene scene = LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml");
+  scene.sensor.motion_blur = false;
+  scene.sensor.rolling_shutter = false;
+  const SceneGeometry g = BuildGeometry(scene);
+  const Motion motion(scene.trajectory);
+  const Renderer renderer(scene, g);
+  MarkerDetectorOptions o;
+  const MarkerDetector detector(o, scene.camera.calibration);
+  int checked = 0, unambiguous = 0, unambiguous_right = 0, resolvable = 0;
+  double worst_t = 0.0;
+  for (int f = 0; f < 60; ++f) {
+    const double t = motion.duration() * f / 60.0;
+    cv::Mat grey;
+    cv::cvtColor(renderer.RenderFrame(motion, t, f), grey, cv::COLOR_BGR2GRAY);
+    const Pose3 T_c_w = motion.T_w_c(t).inverse();
+    for (const MarkerObservation& m : detector.Detect(grey)) {
+      const auto truth = std::find_if(g.markers.begin(), g.markers.end(), [&](const MarkerGeometry& x) { return x.id == m.id; });
+      ASSERT_NE(truth, g.markers.end());
+      const Pose3 T_c_m = T_c_w * truth->T_w_m;
+      if (T_c_m.translation().norm() > 1.6 || m.side_px < 60) continue;
+      ++checked;
+      const double t_err = (m.T_c_m[0].translation() - T_c_m.translation()).norm();
+      worst_t = std::max(worst_t, t_err);
+      EXPECT_LT(t_err, 0.03 * T_c_m.translation().norm()) << "marker " << m.id << " frame " << f;
+      double best_angle = 1e9;
+      for (const Pose3& s : m.T_c_m) best_angle = std::min(best_angle, RotationAngle(s.linear().transpose() * T_c_m.linear()));
+      resolvable += best_angle * 180.0 / M_PI < 3.0;
+
+      if (detector.Unambiguous(m)) {
+        ++unambiguous;
+        unambiguous_right += RotationAngle(m.T_c_m[0].linear().transpose() * T_c_m.linear()) * 180.0 / M_PI < 3.0;
+      }
+    }
+  }
+  std::printf("%d marker views: worst translation error %.3f m, %d unambiguous (%d right), %d with a right solution\n",
+              checked, worst_t, unambiguous, unambiguous_right, resolvable);
+  ASSERT_GT(checked, 30);
+  EXPECT_EQ(resolvable, checked);          // one of the two IPPE solutions is the truth
+  EXPECT_EQ(unambiguous_right, unambiguous);  // the trusted ones are right
+  EXPECT_GT(unambiguous, 0);
+}
+
+TEST(Sequence, ReadsARenderedFolderLikeACamera) {
+  using namespace mhslam::synth;
+  testing::TempDir tmp;
+  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+  const std::string text = ReadFile(scene_path);
+  RenderSequenceOptions ro;
+  ro.out_dir = tmp.File("seq");
+  ro.frames = 3;
+  ro.spp = 1;
+  ro.quiet = true;
+  RenderSequence(ParseScene(text, scene_path), text, ro);
+  const Sequence seq(ro.out_dir);
+  EXPECT_EQ(seq.size(), 3u);
+  EXPECT_EQ(seq.calibration().image_width, 640);
+  ASSERT_TRUE(seq.rooms().has_value());
+  EXPECT_EQ(seq.rooms()->dictionary, "DICT_APRILTAG_36h11");
+  ASSERT_EQ(seq.rooms()->rooms.size(), 1u);
+  EXPECT_EQ(seq.rooms()->rooms[0].kind, RoomKind::kRoom);
+  EXPECT_EQ(seq.rooms()->rooms[0].markers.size(), 10u);
+  const auto grey = seq.LoadGrey(1);
+  ASSERT_TRUE(grey.has_value());
+  EXPECT_EQ(grey->type(), CV_8UC1);
+
+  // a missing frame is skipped with a warning, not an error
+  std::filesystem::remove(ro.out_dir + "/images/000002.png");
+  std::string warning;
+  EXPECT_FALSE(seq.LoadGrey(2, &warning).has_value());
+  EXPECT_THAT(warning, HasSubstr("000002.png"));
+  // malformed lists and dictionaries name the file and line
+  WriteFileAtomic(ro.out_dir + "/images.txt", "1.0 images/000000.png\nabc images/000001.png\n");
+  try {
+    Sequence bad(ro.out_dir);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("images.txt:2"));
+  }
+  WriteFileAtomic(ro.out_dir + "/images.txt", "2.0 images/000000.png\n1.0 images/000001.png\n");
+  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
+  WriteFileAtomic(ro.out_dir + "/images.txt", "1.0 images/000000.png\n");
+  WriteFileAtomic(ro.out_dir + "/rooms.yaml", "dictionary: DICT_NOPE\n");
+  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
+  WriteFileAtomic(ro.out_dir + "/rooms.yaml", "marker_size: -1\n");
+  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
+  EXPECT_THROW(Sequence{tmp.File("nowhere")}, InputError);
+}
+
+}  // namespace
+}  // namespace mhslam::slam
