@@ -10,3 +10,7 @@ target_compile_definitions(render_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOU
 add_executable(planes_bench planes_bench.cpp)
 target_link_libraries(planes_bench PRIVATE mhslam_eval mhslam_synth benchmark::benchmark mhslam_warnings)
 target_compile_definitions(planes_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(frontend_bench frontend_bench.cpp)
+target_link_libraries(frontend_bench PRIVATE mhslam_slam mhslam_synth opencv_imgproc benchmark::benchmark mhslam_warnings)
+target_compile_definitions(frontend_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
