@@ -30,6 +30,11 @@ target_compile_options(mhslam_warnings INTERFACE
 if(MHSLAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan, Eigen stops trusting glibc's 16-byte malloc alignment and switches to
+  # its own aligned allocator, while the (uninstrumented) PCL libraries keep plain
+  # malloc: clouds allocated in PCL are then freed the wrong way. ASan's malloc is
+  # 16-byte aligned too, so keep Eigen's normal allocation.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # CMake helpers of the ROS packages (rosbag_storage) run Python with ament_package;
