@@ -4,7 +4,8 @@ add_library(mhslam_eval
   pose_error.cpp
   reference_walls.cpp
   report.cpp
-  statistics.cpp)
+  statistics.cpp
+  wall_metrics.cpp)
 add_library(mhslam::eval ALIAS mhslam_eval)
 target_link_libraries(mhslam_eval
   PUBLIC mhslam_core

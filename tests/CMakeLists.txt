@@ -28,5 +28,6 @@ mhslam_test(synth_render_test mhslam_synth opencv_aruco opencv_calib3d opencv_im
 mhslam_test(reference_walls_test mhslam_eval mhslam_synth)
 mhslam_test(slam_frontend_test mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(slam_orb_test mhslam_slam mhslam_synth opencv_features2d opencv_imgproc)
+mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)
