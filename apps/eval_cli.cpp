@@ -10,8 +10,10 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
+#include "eval/gt_map.h"
 #include "eval/pose_error.h"
 #include "eval/reference_walls.h"
+#include "eval/wall_metrics.h"
 #include "eval/report.h"
 
 namespace mhslam::apps {
@@ -175,6 +177,43 @@ void AddEvalCommands(CLI::App& app) {
       std::printf("%-10s %8.4f %8.4f %8.4f %9.4f %8zu %7.4f  [%.2f, %.2f] x [%.2f, %.2f]\n", eval::PlaneKindName(p.kind),
                   p.normal.x(), p.normal.y(), p.normal.z(), p.d, p.inliers, p.rms, p.s_min, p.s_max, p.z_min, p.z_max);
     }
+  });
+
+  // --- eval reference-walls ---
+  auto refwalls = std::make_shared<std::string>();
+  CLI::App* refwalls_cmd = eval_cmd->add_subcommand(
+      "reference-walls", "error of the LiDAR reference walls (lidar.pcd) against the exact walls (gt_map.yaml) of a rendered sequence");
+  refwalls_cmd->add_option("SEQ", *refwalls, "rendered sequence folder")->required();
+  refwalls_cmd->callback([refwalls] {
+    const eval::GtMap gt = eval::ReadGtMap(*refwalls + "/gt_map.yaml");
+    const auto points = eval::ReadPointCloud(*refwalls + "/lidar.pcd");
+    std::vector<eval::WallPlane> extracted;
+    for (const auto& p : eval::ExtractPlanes(points)) {
+      if (p.kind != eval::PlaneKind::kWall) continue;
+      eval::WallPlane w;
+      w.id = "lidar#" + std::to_string(extracted.size());
+      w.normal = p.normal;
+      w.d = p.d;
+      w.centre = p.centroid;
+      extracted.push_back(w);
+    }
+    const eval::WallMetrics m = eval::MatchWalls(eval::GtWallPlanes(gt), extracted);
+    std::printf("%zu true walls, %zu extracted; matched %zu\n%-24s %-10s %9s %9s %9s\n", m.reference_walls,
+                m.estimated_walls, m.matched.size(), "true wall", "extracted", "angle(deg)", "offset(m)", "rms(m)");
+    for (const auto& e : m.matched) {
+      std::printf("%-24s %-10s %9.3f %9.4f %9.4f\n", e.reference_id.c_str(), e.estimate_id.c_str(), e.angle_deg,
+                  e.offset_m, e.rms_m);
+    }
+    auto show = [](const std::optional<double>& v, const char* fmt) {
+      char buf[32];
+      if (!v) return std::string("n/a");
+      std::snprintf(buf, sizeof(buf), fmt, *v);
+      return std::string(buf);
+    };
+    std::printf("recall %s (unscanned walls count as missed), precision %s; median angle %s deg, median offset %s m, "
+                "max offset %s m\n",
+                show(m.recall, "%.3f").c_str(), show(m.precision, "%.3f").c_str(), show(m.median_angle_deg, "%.3f").c_str(),
+                show(m.median_offset_m, "%.4f").c_str(), show(m.max_offset_m, "%.4f").c_str());
   });
 
   // --- eval rpe ---

@@ -111,6 +111,10 @@ TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
   size_t entries = 0;
   for (const auto& e : std::filesystem::directory_iterator(tmp.path())) entries += e.path().filename() != "stdout" && e.path().filename() != "stderr";
   EXPECT_EQ(entries, 1u);
+  // the LiDAR reference walls against the exact ones
+  ASSERT_EQ(RunCli("eval reference-walls " + Quoted(out), &stdout_text, &err), 0) << err;
+  EXPECT_THAT(stdout_text, HasSubstr("true walls"));
+  EXPECT_THAT(stdout_text, HasSubstr("gallery/north"));
   // the same scene and flags again: reused
   ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0);
   EXPECT_THAT(err, HasSubstr("up to date"));
