@@ -129,9 +129,7 @@ std::vector<int> Band(const Cloud& cloud, const std::vector<int>& inliers, doubl
 
 // +1 if more floor points lie within 0.2-1.5 m in front of the wall piece (along its
 // normal, within its horizontal extent) than behind it, -1 if fewer, 0 if undecided.
-int FloorSide(const std::vector<ExtractedPlane>& /*horizontal*/, const std::vector<Eigen::Vector3d>& floor,
-              const ExtractedPlane& p, const Eigen::Vector3d& up) {
-  (void)up;
+int FloorSide(const std::vector<Eigen::Vector3d>& floor, const ExtractedPlane& p) {
   size_t front = 0, back = 0;
   for (const Eigen::Vector3d& q : floor) {
     const double s = p.axis.dot(q);
@@ -331,7 +329,7 @@ std::vector<ExtractedPlane> ExtractPlanes(const std::vector<Eigen::Vector3f>& po
       SetExtent(*rest, piece, up, &p);
       // into the scanned space: towards the side with floor in front of the wall (a
       // wall is scanned from where the sensor stood), else towards the viewpoint
-      const int side = FloorSide(horizontal, floor_points, p, up);
+      const int side = FloorSide(floor_points, p);
       if (side < 0 || (side == 0 && p.normal.dot(viewpoint - p.centroid) < 0)) {
         p.normal = -p.normal;
         p.axis = -p.axis;
