@@ -49,6 +49,15 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
+# ROS1 bags without a ROS install (catkin-style config: variables, not targets), as one
+# interface target with the libraries its config leaves implicit. synth writes bags,
+# slam reads them.
+find_package(rosbag_storage REQUIRED)
+find_package(sensor_msgs REQUIRED)
+add_library(mhslam_rosbag INTERFACE)
+target_include_directories(mhslam_rosbag SYSTEM INTERFACE ${rosbag_storage_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS})
+target_link_libraries(mhslam_rosbag INTERFACE ${rosbag_storage_LIBRARIES} rostime roscpp_serialization cpp_common)
+
 add_subdirectory(core)
 add_subdirectory(eval)
 add_subdirectory(synth)

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "apps/bag_cli.h"
 #include "apps/eval_cli.h"
 #include "apps/render_cli.h"
 #include "core/error.h"
@@ -16,6 +17,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   mhslam::apps::AddEvalCommands(app);
   mhslam::apps::AddRenderCommand(app);
+  mhslam::apps::AddBagCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -4,9 +4,6 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 # PCL's config pulls VTK, whose VTK::mpi target needs MPI's C target (C is enabled).
 find_package(MPI COMPONENTS C)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io)
-# ROS1 bags without a ROS install (catkin-style config: variables, not targets)
-find_package(rosbag_storage REQUIRED)
-find_package(sensor_msgs REQUIRED)
 
 add_library(mhslam_synth
   bag_writer.cpp
@@ -25,8 +22,4 @@ target_link_libraries(mhslam_synth
           Threads::Threads mhslam_warnings)
 # PCL's imported targets; only lidar_pcd.cpp includes its (slow) headers.
 target_link_libraries(mhslam_synth PRIVATE ${PCL_LIBRARIES})
-# rosbag_storage as one interface target, with the libraries its config leaves implicit
-add_library(mhslam_rosbag INTERFACE)
-target_include_directories(mhslam_rosbag SYSTEM INTERFACE ${rosbag_storage_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS})
-target_link_libraries(mhslam_rosbag INTERFACE ${rosbag_storage_LIBRARIES} rostime roscpp_serialization cpp_common)
 target_link_libraries(mhslam_synth PRIVATE mhslam_rosbag)

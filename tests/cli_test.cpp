@@ -44,6 +44,18 @@ TEST(Cli, AteOnFr2DeskWritesJsonCsvAndAligned) {
   EXPECT_THAT(row, HasSubstr(",2174,"));
 }
 
+TEST(Cli, BagInfoOfARealBag) {
+  if (!testing::RequireTestdata("bags/aruco_images.bag")) return;
+  std::string out, err;
+  ASSERT_EQ(RunCli("bag info " + Quoted(TestdataPath("bags/aruco_images.bag")), &out, &err), 0) << err;
+  EXPECT_THAT(out, HasSubstr("/raspicam_node/image/compressed"));
+  EXPECT_THAT(out, HasSubstr("sensor_msgs/CameraInfo"));
+  EXPECT_THAT(out, HasSubstr("fx 1014.343"));
+  TempDir tmp;
+  EXPECT_EQ(RunCli("bag info " + Quoted(tmp.Write("x.bag", "nope")), &out, &err), 2);
+  EXPECT_THAT(err, HasSubstr("x.bag"));
+}
+
 TEST(Cli, RpeRuns) {
   if (!testing::RequireTestdata("trajectories/fr2_desk_ORB.txt")) return;
   std::string out, err;

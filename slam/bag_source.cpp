@@ -1,0 +1,150 @@
+// The one slam file that includes the ROS headers.
+#include "slam/bag_source.h"
+
+#include <map>
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace mhslam::slam {
+namespace {
+
+CameraCalibration FromCameraInfo(const sensor_msgs::CameraInfo& info) {
+  CameraCalibration k;
+  k.image_width = static_cast<int>(info.width);
+  k.image_height = static_cast<int>(info.height);
+  k.fx = info.K[0];
+  k.cx = info.K[2];
+  k.fy = info.K[4];
+  k.cy = info.K[5];
+  for (size_t i = 0; i < 5 && i < info.D.size(); ++i) k.distortion[i] = info.D[i];
+  return k;
+}
+
+// 8-bit grey from a raw sensor_msgs/Image; empty on an unsupported or short buffer.
+cv::Mat GreyFromImage(const sensor_msgs::Image& m, std::string* why) {
+  const int w = static_cast<int>(m.width), h = static_cast<int>(m.height);
+  int channels = 0, code = -1;
+  if (m.encoding == "mono8") channels = 1;
+  else if (m.encoding == "rgb8") channels = 3, code = cv::COLOR_RGB2GRAY;
+  else if (m.encoding == "bgr8") channels = 3, code = cv::COLOR_BGR2GRAY;
+  else if (m.encoding == "rgba8") channels = 4, code = cv::COLOR_RGBA2GRAY;
+  else if (m.encoding == "bgra8") channels = 4, code = cv::COLOR_BGRA2GRAY;
+  else if (m.encoding == "yuv422" || m.encoding == "uyvy") channels = 2, code = cv::COLOR_YUV2GRAY_UYVY;
+  else if (m.encoding == "yuyv" || m.encoding == "yuv422_yuy2") channels = 2, code = cv::COLOR_YUV2GRAY_YUYV;
+  else {
+    *why = "unsupported encoding '" + m.encoding + "' (mono8, rgb8, bgr8, rgba8, bgra8, yuv422/uyvy, yuyv)";
+    return {};
+  }
+  if (w <= 0 || h <= 0 || m.step < static_cast<uint32_t>(w * channels) ||
+      m.data.size() < static_cast<size_t>(m.step) * h) {
+    *why = "image buffer is shorter than width x height x channels";
+    return {};
+  }
+  const cv::Mat view(h, w, CV_8UC(channels), const_cast<uint8_t*>(m.data.data()), m.step);
+  cv::Mat grey;
+  if (code < 0) grey = view.clone(); else cv::cvtColor(view, grey, code);
+  return grey;
+}
+
+}  // namespace
+
+BagInfo ReadBagInfo(const std::string& path) {
+  BagInfo info;
+  try {
+    rosbag::Bag bag(path, rosbag::bagmode::Read);
+    rosbag::View view(bag);
+    std::map<std::string, size_t> index;
+    for (const rosbag::ConnectionInfo* c : view.getConnections()) {
+      if (index.count(c->topic)) continue;
+      index[c->topic] = info.topics.size();
+      info.topics.push_back({c->topic, c->datatype, 0, 0.0, 0.0});
+    }
+    for (const rosbag::MessageInstance& m : view) {
+      BagTopic& t = info.topics[index[m.getTopic()]];
+      const double s = m.getTime().toSec();
+      if (t.count == 0) t.first_s = s;
+      t.last_s = s;
+      ++t.count;
+      if (!info.calibration && m.getDataType() == "sensor_msgs/CameraInfo") {
+        if (auto ci = m.instantiate<sensor_msgs::CameraInfo>()) {
+          info.camera_info_topic = m.getTopic();
+          info.calibration = FromCameraInfo(*ci);
+          info.distortion_model = ci->distortion_model;
+        }
+      }
+    }
+  } catch (const rosbag::BagException& e) {
+    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+  } catch (const std::exception& e) {
+    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+  }
+  return info;
+}
+
+struct BagImageSource::Impl {
+  std::string path, topic;
+  rosbag::Bag bag;
+  std::unique_ptr<rosbag::View> view;
+  rosbag::View::iterator it;
+  size_t size = 0;
+};
+
+BagImageSource::BagImageSource(const std::string& path, const std::string& topic) : impl_(std::make_unique<Impl>()) {
+  impl_->path = path;
+  impl_->topic = topic;
+  try {
+    impl_->bag.open(path, rosbag::bagmode::Read);
+    impl_->view = std::make_unique<rosbag::View>(impl_->bag, rosbag::TopicQuery(topic));
+  } catch (const std::exception& e) {
+    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+  }
+  impl_->size = impl_->view->size();
+  if (impl_->size == 0) throw InputError(path, 0, "no messages on the image topic '" + topic + "'");
+  impl_->it = impl_->view->begin();
+}
+
+BagImageSource::~BagImageSource() = default;
+
+size_t BagImageSource::size() const { return impl_->size; }
+
+std::optional<BagFrame> BagImageSource::Next(std::string* warning) {
+  while (impl_->it != impl_->view->end()) {
+    // the iterator owns the message: read it before advancing
+    const rosbag::MessageInstance& m = *impl_->it;
+    std::string why;
+    BagFrame frame;
+    try {
+      if (auto img = m.instantiate<sensor_msgs::Image>()) {
+        frame.stamp = img->header.stamp.toSec();
+        frame.grey = GreyFromImage(*img, &why);
+      } else if (auto c = m.instantiate<sensor_msgs::CompressedImage>()) {
+        frame.stamp = c->header.stamp.toSec();
+        frame.grey = cv::imdecode(c->data, cv::IMREAD_GRAYSCALE);
+        if (frame.grey.empty()) why = "cannot decode the compressed image (format '" + c->format + "')";
+      } else {
+        why = "message type " + m.getDataType() + " is not sensor_msgs/Image or CompressedImage";
+      }
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+    if (!frame.grey.empty()) {
+      if (frame.stamp <= 0.0) frame.stamp = m.getTime().toSec();  // header without stamp: bag time
+      ++impl_->it;
+      return frame;
+    }
+    if (warning) *warning = impl_->path + ": " + impl_->topic + " at " + std::to_string(m.getTime().toSec()) + " s: " + why + ", skipped";
+    ++impl_->it;
+  }
+  return std::nullopt;
+}
+
+}  // namespace mhslam::slam

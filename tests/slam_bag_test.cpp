@@ -1,0 +1,87 @@
+// Bags in: a real recording (one JPEG frame, CameraInfo; ../shared/testdata/README.md)
+// and a rendered one, through the same path `mhslam run` will use.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "slam/bag_source.h"
+#include "slam/marker_detector.h"
+#include "synth/scene_io.h"
+#include "synth/sequence_writer.h"
+#include "tests/testing.h"
+
+namespace mhslam::slam {
+namespace {
+
+TEST(Bag, RealRecordingCalibrationFrameAndMarkers) {
+  if (!testing::RequireTestdata("bags/aruco_images.bag")) return;
+  const std::string bag = testing::TestdataPath("bags/aruco_images.bag");
+  const BagInfo info = ReadBagInfo(bag);
+  const auto topic = [&](const std::string& name) {
+    return std::find_if(info.topics.begin(), info.topics.end(), [&](const BagTopic& t) { return t.name == name; });
+  };
+  const auto images = topic("/raspicam_node/image/compressed");
+  const auto infos = topic("/raspicam_node/camera_info");
+  ASSERT_NE(images, info.topics.end());
+  ASSERT_NE(infos, info.topics.end());
+  EXPECT_EQ(images->type, "sensor_msgs/CompressedImage");
+  EXPECT_EQ(images->count, 1u);
+  EXPECT_EQ(infos->count, 15u);
+  ASSERT_TRUE(info.calibration.has_value());
+  EXPECT_EQ(info.distortion_model, "plumb_bob");
+  EXPECT_NEAR(info.calibration->fx, 1014.343, 1e-3);
+  EXPECT_NEAR(info.calibration->cy, 469.566, 1e-3);
+  EXPECT_NEAR(info.calibration->distortion[0], 0.15700580, 1e-7);
+
+  BagImageSource source(bag, "/raspicam_node/image/compressed");
+  ASSERT_EQ(source.size(), 1u);
+  const auto frame = source.Next();
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->grey.cols, 1280);
+  EXPECT_EQ(frame->grey.rows, 960);
+  EXPECT_NEAR(frame->stamp, 1491682360.314, 0.01);
+  EXPECT_FALSE(source.Next().has_value());
+
+  MarkerDetectorOptions o;
+  o.dictionary = "DICT_5X5_1000";
+  o.marker_size = 0.145;
+  CameraCalibration k = *info.calibration;
+  k.fps = 30.0;
+  std::vector<int> ids;
+  for (const auto& m : MarkerDetector(o, k).Detect(frame->grey)) ids.push_back(m.id);
+  std::sort(ids.begin(), ids.end());
+  EXPECT_EQ(ids, (std::vector<int>{100, 103, 106, 107, 110, 111, 112}));
+}
+
+TEST(Bag, RenderedBagGivesTheFolderFrames) {
+  testing::TempDir tmp;
+  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+  const std::string text = ReadFile(scene_path);
+  synth::RenderSequenceOptions o;
+  o.out_dir = tmp.File("seq");
+  o.frames = 3;
+  o.spp = 1;
+  o.bag = true;
+  o.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
+  const BagInfo info = ReadBagInfo(o.out_dir + "/sequence.bag");
+  ASSERT_TRUE(info.calibration.has_value());
+  EXPECT_DOUBLE_EQ(info.calibration->fx, 612.41);
+  BagImageSource source(o.out_dir + "/sequence.bag", "/camera/color/image_raw");
+  for (int i = 0; i < 3; ++i) {
+    const auto frame = source.Next();
+    ASSERT_TRUE(frame.has_value());
+    char name[32];
+    std::snprintf(name, sizeof(name), "/images/%06d.png", i);
+    cv::Mat png;
+    cv::cvtColor(cv::imread(o.out_dir + name, cv::IMREAD_COLOR), png, cv::COLOR_BGR2GRAY);
+    // rgb8 -> grey in the bag path, PNG (BGR) -> grey with the same conversion: same pixels
+    EXPECT_EQ(cv::norm(png, frame->grey, cv::NORM_INF), 0.0) << i;
+  }
+  EXPECT_THROW(BagImageSource(o.out_dir + "/sequence.bag", "/no/such/topic"), InputError);
+  EXPECT_THROW(ReadBagInfo(tmp.Write("bad.bag", "not a bag")), InputError);
+}
+
+}  // namespace
+}  // namespace mhslam::slam
