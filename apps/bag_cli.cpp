@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "core/trajectory_io.h"
 #include "slam/bag_source.h"
 
 namespace mhslam::apps {
@@ -28,6 +29,20 @@ void AddBagCommands(CLI::App& app) {
     } else {
       std::printf("camera: no sensor_msgs/CameraInfo in the bag (give --calib FILE to run)\n");
     }
+  });
+
+  struct PosesArgs {
+    std::string bag, topic, out;
+  };
+  auto poses = std::make_shared<PosesArgs>();
+  CLI::App* poses_cmd = bag->add_subcommand("poses", "export a pose topic (PoseStamped, Odometry) as a TUM trajectory");
+  poses_cmd->add_option("BAG", poses->bag, "ROS1 bag")->required();
+  poses_cmd->add_option("--topic", poses->topic, "pose topic, e.g. /ground_truth/pose")->required();
+  poses_cmd->add_option("-o,--output", poses->out, "TUM file to write")->required();
+  poses_cmd->callback([poses] {
+    const Trajectory traj = slam::ReadBagPoses(poses->bag, poses->topic);
+    WriteTrajectory(poses->out, traj, TrajectoryFormat::kTum);
+    std::fprintf(stderr, "bag poses: %zu poses from %s to %s\n", traj.size(), poses->topic.c_str(), poses->out.c_str());
   });
 }
 

@@ -5,6 +5,9 @@
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
@@ -88,6 +91,44 @@ BagInfo ReadBagInfo(const std::string& path) {
     throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
   }
   return info;
+}
+
+Trajectory ReadBagPoses(const std::string& path, const std::string& topic) {
+  Trajectory traj;
+  size_t messages = 0;
+  try {
+    rosbag::Bag bag(path, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TopicQuery(topic));
+    for (const rosbag::MessageInstance& m : view) {
+      ++messages;
+      const geometry_msgs::Pose* pose = nullptr;
+      double stamp = 0.0;
+      geometry_msgs::PoseStamped::ConstPtr ps;
+      geometry_msgs::PoseWithCovarianceStamped::ConstPtr pc;
+      nav_msgs::Odometry::ConstPtr od;
+      if ((ps = m.instantiate<geometry_msgs::PoseStamped>())) {
+        pose = &ps->pose;
+        stamp = ps->header.stamp.toSec();
+      } else if ((pc = m.instantiate<geometry_msgs::PoseWithCovarianceStamped>())) {
+        pose = &pc->pose.pose;
+        stamp = pc->header.stamp.toSec();
+      } else if ((od = m.instantiate<nav_msgs::Odometry>())) {
+        pose = &od->pose.pose;
+        stamp = od->header.stamp.toSec();
+      } else {
+        throw InputError(path, 0, "topic '" + topic + "' holds " + m.getDataType() +
+                                      ", expected geometry_msgs/PoseStamped, PoseWithCovarianceStamped or nav_msgs/Odometry");
+      }
+      if (traj.has_stamps() && !(stamp > traj.stamps.back())) continue;  // repeated or out of order
+      const auto& o = pose->orientation;
+      traj.Append(stamp, PoseFromPositionQuatXYZW(Eigen::Vector3d(pose->position.x, pose->position.y, pose->position.z),
+                                                  o.x, o.y, o.z, o.w));
+    }
+  } catch (const rosbag::BagException& e) {
+    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+  }
+  if (messages == 0) throw InputError(path, 0, "no messages on the pose topic '" + topic + "'");
+  return traj;
 }
 
 struct BagImageSource::Impl {

@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/calibration.h"
+#include "core/trajectory.h"
 
 namespace mhslam::slam {
 
@@ -31,6 +32,11 @@ struct BagInfo {
 
 // Throws InputError naming the bag when it cannot be opened or read.
 BagInfo ReadBagInfo(const std::string& path);
+
+// The poses of a geometry_msgs/PoseStamped, PoseWithCovarianceStamped or
+// nav_msgs/Odometry topic as a trajectory (header stamps; a repeated stamp keeps the
+// first pose). Throws InputError when the topic is absent or holds another type.
+Trajectory ReadBagPoses(const std::string& path, const std::string& topic);
 
 struct BagFrame {
   double stamp = 0.0;  // header.stamp, seconds

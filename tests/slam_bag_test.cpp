@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/trajectory_io.h"
 #include "slam/bag_source.h"
 #include "slam/marker_detector.h"
 #include "synth/scene_io.h"
@@ -79,6 +80,15 @@ TEST(Bag, RenderedBagGivesTheFolderFrames) {
     // rgb8 -> grey in the bag path, PNG (BGR) -> grey with the same conversion: same pixels
     EXPECT_EQ(cv::norm(png, frame->grey, cv::NORM_INF), 0.0) << i;
   }
+  // the ground truth in the bag is the folder's groundtruth.txt
+  const Trajectory gt = ReadTrajectory(o.out_dir + "/groundtruth.txt");
+  const Trajectory poses = ReadBagPoses(o.out_dir + "/sequence.bag", "/ground_truth/pose");
+  ASSERT_EQ(poses.size(), gt.size());
+  for (size_t i = 0; i < gt.size(); ++i) {
+    EXPECT_NEAR(poses.stamps[i], gt.stamps[i], 1e-6);
+    EXPECT_THAT(poses.pose(i), testing::IsNearPose(gt.pose(i), 1e-9));
+  }
+  EXPECT_THROW(ReadBagPoses(o.out_dir + "/sequence.bag", "/camera/color/image_raw"), InputError);
   EXPECT_THROW(BagImageSource(o.out_dir + "/sequence.bag", "/no/such/topic"), InputError);
   EXPECT_THROW(ReadBagInfo(tmp.Write("bad.bag", "not a bag")), InputError);
 }
