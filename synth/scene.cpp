@@ -15,6 +15,11 @@ constexpr double kMarkerOffset = 0.0005;  // metres in front of the wall (a prin
 
 double AxisCoordinate(const WallGeometry& w, const Eigen::Vector3d& p) { return w.axis.dot(p); }
 
+// Is `w` the other face of `o`: on the same floor-plan line, facing the other way?
+bool FacingOnSameLine(const WallGeometry& w, const WallGeometry& o) {
+  return w.normal.dot(o.normal) < -0.999 && std::abs(w.plan_d + o.plan_d) < 0.01;
+}
+
 std::string Fmt(double v) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%g", v);
@@ -156,12 +161,9 @@ SceneGeometry BuildGeometry(const Scene& scene) {
       const std::string own_id = sp.id + "/" + WallSideName(door.wall);
       const WallGeometry* own = g.FindWall(own_id);
       MHSLAM_CHECK(own != nullptr, "door wall " << own_id);
-      const Eigen::Vector3d n = own->normal;
-      const double d = own->plan_d;
+      const WallGeometry own_wall = *own;  // g.walls is modified below
       for (WallGeometry& w : g.walls) {
-        const bool same = w.id == own_id;
-        const bool neighbour = w.normal.dot(n) < -0.999 && std::abs(w.plan_d + d) < 0.01;
-        if (!same && !neighbour) continue;
+        if (w.id != own_id && !FacingOnSameLine(w, own_wall)) continue;
         const double centre = door.along - AxisCoordinate(w, w.origin);
         const double s0 = std::max(0.0, centre - 0.5 * door.width);
         const double s1 = std::min(w.length, centre + 0.5 * door.width);
@@ -176,7 +178,7 @@ SceneGeometry BuildGeometry(const Scene& scene) {
     if (!g.walls[i].open) continue;
     const WallGeometry& o = g.walls[i];
     for (WallGeometry& w : g.walls) {
-      if (w.open || w.normal.dot(o.normal) > -0.999 || std::abs(w.plan_d + o.plan_d) > 0.01) continue;
+      if (w.open || !FacingOnSameLine(w, o)) continue;
       const double base = AxisCoordinate(w, w.origin), obase = AxisCoordinate(o, o.origin);
       const double s0 = std::max(0.0, obase - base), s1 = std::min(w.length, obase + o.length - base);
       if (s1 > s0) w.openings.emplace_back(s0, s1, 0.0, w.height);

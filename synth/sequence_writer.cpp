@@ -132,7 +132,7 @@ std::string FormatRoomsYaml(const Scene& scene, const SceneGeometry& g) {
   return std::string(out.c_str()) + "\n";
 }
 
-std::string FormatGtMapYaml(const Scene& scene, const SceneGeometry& g) {
+std::string FormatGtMapYaml(const SceneGeometry& g) {
   YAML::Emitter out;
   out.SetDoublePrecision(12);
   out << YAML::Comment("exact ground truth, world frame (z up), metres; planes n.x + d = 0, n into the room");
@@ -178,7 +178,6 @@ std::string FormatGtMapYaml(const Scene& scene, const SceneGeometry& g) {
     out << YAML::Key << "markers" << YAML::Value << YAML::Flow << r.markers << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;
-  (void)scene;
   return std::string(out.c_str()) + "\n";
 }
 
@@ -232,7 +231,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   if (!scene.sensor.rolling_shutter) calib.rolling_shutter_line_s.reset();
   WriteCalibration((tmp / "camera.yaml").string(), calib);
   WriteFileAtomic((tmp / "rooms.yaml").string(), FormatRoomsYaml(scene, geometry));
-  WriteFileAtomic((tmp / "gt_map.yaml").string(), FormatGtMapYaml(scene, geometry));
+  WriteFileAtomic((tmp / "gt_map.yaml").string(), FormatGtMapYaml(geometry));
 
   const Renderer renderer(scene, geometry);
   Trajectory gt;

@@ -48,6 +48,6 @@ RenderSummary RenderSequence(const Scene& scene, const std::string& scene_text, 
 
 // Text of rooms.yaml and gt_map.yaml (exposed for tests).
 std::string FormatRoomsYaml(const Scene& scene, const SceneGeometry& geometry);
-std::string FormatGtMapYaml(const Scene& scene, const SceneGeometry& geometry);
+std::string FormatGtMapYaml(const SceneGeometry& geometry);
 
 }  // namespace mhslam::synth

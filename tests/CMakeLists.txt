@@ -8,6 +8,10 @@ target_compile_definitions(mhslam_testing PUBLIC
   MHSLAM_CLI="$<TARGET_FILE:mhslam>"
   MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# ... and for tests that need a rendered sequence folder
+add_library(mhslam_testing_synth STATIC testing_synth.cpp)
+target_link_libraries(mhslam_testing_synth PUBLIC mhslam_testing PRIVATE mhslam_synth mhslam_warnings)
+
 function(mhslam_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE mhslam_testing GTest::gtest_main ${ARGN} nlohmann_json::nlohmann_json mhslam_warnings)
@@ -23,12 +27,12 @@ mhslam_test(pose_error_test mhslam_eval)
 mhslam_test(evo_reference_test mhslam_eval)
 mhslam_test(synth_scene_test mhslam_synth)
 mhslam_test(synth_lidar_test mhslam_synth)
-mhslam_test(synth_bag_test mhslam_synth mhslam_rosbag opencv_imgcodecs)
+mhslam_test(synth_bag_test mhslam_testing_synth mhslam_synth mhslam_rosbag opencv_imgcodecs)
 mhslam_test(synth_render_test mhslam_synth opencv_aruco opencv_calib3d opencv_imgproc)
 mhslam_test(reference_walls_test mhslam_eval mhslam_synth)
-mhslam_test(slam_frontend_test mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
+mhslam_test(slam_frontend_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(slam_orb_test mhslam_slam mhslam_synth opencv_features2d opencv_imgproc)
 mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
-mhslam_test(slam_bag_test mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
+mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)

@@ -4,13 +4,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
-#include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "slam/bag_source.h"
 #include "slam/marker_detector.h"
-#include "synth/scene_io.h"
-#include "synth/sequence_writer.h"
-#include "tests/testing.h"
+#include "tests/testing_synth.h"
 
 namespace mhslam::slam {
 namespace {
@@ -57,39 +54,31 @@ TEST(Bag, RealRecordingCalibrationFrameAndMarkers) {
 
 TEST(Bag, RenderedBagGivesTheFolderFrames) {
   testing::TempDir tmp;
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
-  const std::string text = ReadFile(scene_path);
-  synth::RenderSequenceOptions o;
-  o.out_dir = tmp.File("seq");
-  o.frames = 3;
-  o.spp = 1;
-  o.bag = true;
-  o.quiet = true;
-  synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
-  const BagInfo info = ReadBagInfo(o.out_dir + "/sequence.bag");
+  const std::string out = testing::RenderSmallSequence(tmp, 3, true);
+  const BagInfo info = ReadBagInfo(out + "/sequence.bag");
   ASSERT_TRUE(info.calibration.has_value());
   EXPECT_DOUBLE_EQ(info.calibration->fx, 612.41);
-  BagImageSource source(o.out_dir + "/sequence.bag", "/camera/color/image_raw");
+  BagImageSource source(out + "/sequence.bag", "/camera/color/image_raw");
   for (int i = 0; i < 3; ++i) {
     const auto frame = source.Next();
     ASSERT_TRUE(frame.has_value());
     char name[32];
     std::snprintf(name, sizeof(name), "/images/%06d.png", i);
     cv::Mat png;
-    cv::cvtColor(cv::imread(o.out_dir + name, cv::IMREAD_COLOR), png, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(cv::imread(out + name, cv::IMREAD_COLOR), png, cv::COLOR_BGR2GRAY);
     // rgb8 -> grey in the bag path, PNG (BGR) -> grey with the same conversion: same pixels
     EXPECT_EQ(cv::norm(png, frame->grey, cv::NORM_INF), 0.0) << i;
   }
   // the ground truth in the bag is the folder's groundtruth.txt
-  const Trajectory gt = ReadTrajectory(o.out_dir + "/groundtruth.txt");
-  const Trajectory poses = ReadBagPoses(o.out_dir + "/sequence.bag", "/ground_truth/pose");
+  const Trajectory gt = ReadTrajectory(out + "/groundtruth.txt");
+  const Trajectory poses = ReadBagPoses(out + "/sequence.bag", "/ground_truth/pose");
   ASSERT_EQ(poses.size(), gt.size());
   for (size_t i = 0; i < gt.size(); ++i) {
     EXPECT_NEAR(poses.stamps[i], gt.stamps[i], 1e-6);
     EXPECT_THAT(poses.pose(i), testing::IsNearPose(gt.pose(i), 1e-9));
   }
-  EXPECT_THROW(ReadBagPoses(o.out_dir + "/sequence.bag", "/camera/color/image_raw"), InputError);
-  EXPECT_THROW(BagImageSource(o.out_dir + "/sequence.bag", "/no/such/topic"), InputError);
+  EXPECT_THROW(ReadBagPoses(out + "/sequence.bag", "/camera/color/image_raw"), InputError);
+  EXPECT_THROW(BagImageSource(out + "/sequence.bag", "/no/such/topic"), InputError);
   EXPECT_THROW(ReadBagInfo(tmp.Write("bad.bag", "not a bag")), InputError);
 }
 

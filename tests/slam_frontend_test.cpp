@@ -12,8 +12,7 @@
 #include "synth/motion.h"
 #include "synth/renderer.h"
 #include "synth/scene_io.h"
-#include "synth/sequence_writer.h"
-#include "tests/testing.h"
+#include "tests/testing_synth.h"
 
 namespace mhslam::slam {
 namespace {
@@ -110,17 +109,9 @@ TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
 }
 
 TEST(Sequence, ReadsARenderedFolderLikeACamera) {
-  using namespace mhslam::synth;
   testing::TempDir tmp;
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
-  const std::string text = ReadFile(scene_path);
-  RenderSequenceOptions ro;
-  ro.out_dir = tmp.File("seq");
-  ro.frames = 3;
-  ro.spp = 1;
-  ro.quiet = true;
-  RenderSequence(ParseScene(text, scene_path), text, ro);
-  const Sequence seq(ro.out_dir);
+  const std::string out = testing::RenderSmallSequence(tmp, 3);
+  const Sequence seq(out);
   EXPECT_EQ(seq.size(), 3u);
   EXPECT_EQ(seq.calibration().image_width, 640);
   ASSERT_TRUE(seq.rooms().has_value());
@@ -133,25 +124,25 @@ TEST(Sequence, ReadsARenderedFolderLikeACamera) {
   EXPECT_EQ(grey->type(), CV_8UC1);
 
   // a missing frame is skipped with a warning, not an error
-  std::filesystem::remove(ro.out_dir + "/images/000002.png");
+  std::filesystem::remove(out + "/images/000002.png");
   std::string warning;
   EXPECT_FALSE(seq.LoadGrey(2, &warning).has_value());
   EXPECT_THAT(warning, HasSubstr("000002.png"));
   // malformed lists and dictionaries name the file and line
-  WriteFileAtomic(ro.out_dir + "/images.txt", "1.0 images/000000.png\nabc images/000001.png\n");
+  WriteFileAtomic(out + "/images.txt", "1.0 images/000000.png\nabc images/000001.png\n");
   try {
-    Sequence bad(ro.out_dir);
+    Sequence bad(out);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("images.txt:2"));
   }
-  WriteFileAtomic(ro.out_dir + "/images.txt", "2.0 images/000000.png\n1.0 images/000001.png\n");
-  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
-  WriteFileAtomic(ro.out_dir + "/images.txt", "1.0 images/000000.png\n");
-  WriteFileAtomic(ro.out_dir + "/rooms.yaml", "dictionary: DICT_NOPE\n");
-  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
-  WriteFileAtomic(ro.out_dir + "/rooms.yaml", "marker_size: -1\n");
-  EXPECT_THROW(Sequence{ro.out_dir}, InputError);
+  WriteFileAtomic(out + "/images.txt", "2.0 images/000000.png\n1.0 images/000001.png\n");
+  EXPECT_THROW(Sequence{out}, InputError);
+  WriteFileAtomic(out + "/images.txt", "1.0 images/000000.png\n");
+  WriteFileAtomic(out + "/rooms.yaml", "dictionary: DICT_NOPE\n");
+  EXPECT_THROW(Sequence{out}, InputError);
+  WriteFileAtomic(out + "/rooms.yaml", "marker_size: -1\n");
+  EXPECT_THROW(Sequence{out}, InputError);
   EXPECT_THROW(Sequence{tmp.File("nowhere")}, InputError);
 }
 

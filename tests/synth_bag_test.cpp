@@ -9,30 +9,19 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/calibration.h"
-#include "core/file_util.h"
 #include "core/trajectory_io.h"
-#include "synth/scene_io.h"
-#include "synth/sequence_writer.h"
-#include "tests/testing.h"
+#include "tests/testing_synth.h"
 
 namespace mhslam::synth {
 namespace {
 
 TEST(SynthBag, SameFramesCalibrationAndTruthAsTheFolder) {
   testing::TempDir tmp;
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
-  const std::string text = ReadFile(scene_path);
-  RenderSequenceOptions o;
-  o.out_dir = tmp.File("seq");
-  o.frames = 4;
-  o.spp = 1;
-  o.bag = true;
-  o.quiet = true;
-  RenderSequence(ParseScene(text, scene_path), text, o);
+  const std::string out = testing::RenderSmallSequence(tmp, 4, true);
 
-  const Trajectory gt = ReadTrajectory(o.out_dir + "/groundtruth.txt");
-  const CameraCalibration calib = ReadCalibration(o.out_dir + "/camera.yaml");
-  rosbag::Bag bag(o.out_dir + "/sequence.bag", rosbag::bagmode::Read);
+  const Trajectory gt = ReadTrajectory(out + "/groundtruth.txt");
+  const CameraCalibration calib = ReadCalibration(out + "/camera.yaml");
+  rosbag::Bag bag(out + "/sequence.bag", rosbag::bagmode::Read);
   int images = 0, infos = 0, poses = 0;
   for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
     if (auto img = m.instantiate<sensor_msgs::Image>()) {
@@ -41,7 +30,7 @@ TEST(SynthBag, SameFramesCalibrationAndTruthAsTheFolder) {
       EXPECT_NEAR(img->header.stamp.toSec(), gt.stamps[images], 1e-6);
       char name[64];
       std::snprintf(name, sizeof(name), "/images/%06d.png", images);
-      const cv::Mat png = cv::imread(o.out_dir + name, cv::IMREAD_COLOR);  // BGR
+      const cv::Mat png = cv::imread(out + name, cv::IMREAD_COLOR);  // BGR
       ASSERT_EQ(png.cols, static_cast<int>(img->width));
       for (int i = 0; i < 3000; i += 37) {  // spot-check pixels: rgb8 vs BGR
         const int x = i % png.cols, y = (i * 7) % png.rows;

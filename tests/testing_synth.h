@@ -1,0 +1,14 @@
+// Test helper for tests that need a rendered sequence folder on disk.
+#pragma once
+
+#include <string>
+
+#include "tests/testing.h"
+
+namespace mhslam::testing {
+
+// Renders `frames` frames (1 spp, quiet) of scenes/marker_wall_small.yaml into
+// tmp/seq, with sequence.bag when `bag`; returns the folder.
+std::string RenderSmallSequence(const TempDir& tmp, int frames, bool bag = false);
+
+}  // namespace mhslam::testing
