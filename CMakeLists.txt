@@ -47,6 +47,7 @@ find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Ceres REQUIRED)
 find_package(CLI11 REQUIRED)
 
 # ROS1 bags without a ROS install (catkin-style config: variables, not targets), as one

@@ -9,6 +9,7 @@
 #include "apps/bag_cli.h"
 #include "apps/eval_cli.h"
 #include "apps/render_cli.h"
+#include "apps/run_cli.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -17,6 +18,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   mhslam::apps::AddEvalCommands(app);
   mhslam::apps::AddRenderCommand(app);
+  mhslam::apps::AddRunCommand(app);
   mhslam::apps::AddBagCommands(app);
   try {
     app.parse(argc, argv);

@@ -51,7 +51,6 @@ Trajectory ParseTrajectory(std::string_view text, const std::string& name,
 // Reads a file; kAuto detects the format from the name and the content.
 Trajectory ReadTrajectory(const std::string& path, const TrajectoryReadOptions& options = {},
                           std::vector<std::string>* warnings = nullptr);
-Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format);
 
 // Serialisation (exact: doubles are written in their shortest round-trip form).
 std::string FormatTum(const Trajectory& trajectory);

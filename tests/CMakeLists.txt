@@ -36,3 +36,11 @@ mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
 mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)
+# The SLAM run tests share one rendered sequence cached in the build tree (rendered by
+# the first test process, reused by the others: the lock keeps them from racing).
+add_executable(slam_system_test slam_system_test.cpp)
+target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
+                      Ceres::ceres nlohmann_json::nlohmann_json mhslam_warnings)
+target_compile_definitions(slam_system_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
+gtest_discover_tests(slam_system_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_marker_wall)
+add_dependencies(slam_system_test mhslam)

@@ -1,0 +1,117 @@
+#include "slam/ba_costs.h"
+
+#include "slam/map.h"
+
+namespace mhslam::slam {
+namespace {
+
+// d(pixel)/d(p_c) for a pinhole camera, 2x3.
+Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Eigen::Vector3d& p, double fx, double fy) {
+  const double iz = 1.0 / p.z(), iz2 = iz * iz;
+  Eigen::Matrix<double, 2, 3> J;
+  J << fx * iz, 0, -fx * p.x() * iz2, 0, fy * iz, -fy * p.y() * iz2;
+  return J;
+}
+
+}  // namespace
+
+bool PoseManifold::Plus(const double* x, const double* delta, double* x_plus_delta) const {
+  const Vector6d d = Eigen::Map<const Vector6d>(delta);
+  PoseToParams(ExpSE3(d) * ParamsToPose(x), x_plus_delta);
+  return true;
+}
+
+bool PoseManifold::PlusJacobian(const double* /*x*/, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>> J(jacobian);
+  J.setZero();
+  J.topRows<6>().setIdentity();
+  return true;
+}
+
+bool PoseManifold::Minus(const double* y, const double* x, double* y_minus_x) const {
+  Eigen::Map<Vector6d> out(y_minus_x);
+  out = LogSE3(ParamsToPose(y) * ParamsToPose(x).inverse());
+  return true;
+}
+
+bool PoseManifold::MinusJacobian(const double* /*x*/, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, 6, 7, Eigen::RowMajor>> J(jacobian);
+  J.setZero();
+  J.leftCols<6>().setIdentity();
+  return true;
+}
+
+bool PointReprojectionCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Pose3 T_c_w = ParamsToPose(parameters[0]);
+  const Eigen::Vector3d X(parameters[1][0], parameters[1][1], parameters[1][2]);
+  const Eigen::Vector3d p = T_c_w * X;
+  if (p.z() <= 1e-6) {
+    // Behind the camera: a constant large residual, no gradient; the outlier test removes it.
+    residuals[0] = residuals[1] = 1e3;
+    if (jacobians) {
+      if (jacobians[0]) std::fill(jacobians[0], jacobians[0] + 14, 0.0);
+      if (jacobians[1]) std::fill(jacobians[1], jacobians[1] + 6, 0.0);
+    }
+    return true;
+  }
+  const double u = fx_ * p.x() / p.z() + cx_, v = fy_ * p.y() / p.z() + cy_;
+  residuals[0] = (obs_.x() - u) * inv_sigma_;
+  residuals[1] = (obs_.y() - v) * inv_sigma_;
+  if (!jacobians) return true;
+  const Eigen::Matrix<double, 2, 3> Jp = -inv_sigma_ * ProjectionJacobian(p, fx_, fy_);
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.leftCols<3>() = Jp;
+    J.block<2, 3>(0, 3) = -Jp * Skew(p);
+    J.col(6).setZero();
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[1]);
+    J = Jp * T_c_w.linear();
+  }
+  return true;
+}
+
+MarkerReprojectionCost::MarkerReprojectionCost(const std::array<Eigen::Vector2d, 4>& observed, double size,
+                                               double sigma, double fx, double fy, double cx, double cy)
+    : obs_(observed), corners_m_(MarkerCorners(size)), inv_sigma_(1.0 / sigma), fx_(fx), fy_(fy), cx_(cx), cy_(cy) {}
+
+bool MarkerReprojectionCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Pose3 T_c_w = ParamsToPose(parameters[0]);
+  const Pose3 T_w_m = ParamsToPose(parameters[1]);
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d pw = T_w_m * corners_m_[static_cast<size_t>(k)];
+    const Eigen::Vector3d p = T_c_w * pw;
+    if (p.z() <= 1e-6) {
+      residuals[2 * k] = residuals[2 * k + 1] = 1e3;
+      if (jacobians) {
+        for (int b = 0; b < 2; ++b) {
+          if (!jacobians[b]) continue;
+          for (int c = 0; c < 14; ++c) jacobians[b][2 * k * 7 + c] = 0.0;
+        }
+      }
+      continue;
+    }
+    const double u = fx_ * p.x() / p.z() + cx_, v = fy_ * p.y() / p.z() + cy_;
+    residuals[2 * k] = (obs_[static_cast<size_t>(k)].x() - u) * inv_sigma_;
+    residuals[2 * k + 1] = (obs_[static_cast<size_t>(k)].y() - v) * inv_sigma_;
+    if (!jacobians) continue;
+    const Eigen::Matrix<double, 2, 3> Jp = -inv_sigma_ * ProjectionJacobian(p, fx_, fy_);
+    if (jacobians[0]) {
+      Eigen::Map<Eigen::Matrix<double, 8, 7, Eigen::RowMajor>> J(jacobians[0]);
+      J.block<2, 3>(2 * k, 0) = Jp;
+      J.block<2, 3>(2 * k, 3) = -Jp * Skew(p);
+      J.block<2, 1>(2 * k, 6).setZero();
+    }
+    if (jacobians[1]) {
+      Eigen::Map<Eigen::Matrix<double, 8, 7, Eigen::RowMajor>> J(jacobians[1]);
+      const Eigen::Matrix<double, 2, 3> JR = Jp * T_c_w.linear();
+      J.block<2, 3>(2 * k, 0) = JR;
+      J.block<2, 3>(2 * k, 3) = -JR * Skew(pw);
+      J.block<2, 1>(2 * k, 6).setZero();
+    }
+  }
+  return true;
+}
+
+}  // namespace mhslam::slam

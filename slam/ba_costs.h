@@ -1,0 +1,55 @@
+// Ceres pieces of the bundle adjustments, with analytic Jacobians (tested against
+// numeric differentiation in tests/slam_ba_test.cpp). Include only in .cpp files:
+// Ceres headers are heavy.
+//
+// Poses are 7-double blocks (tx ty tz qx qy qz qw) on PoseManifold, whose tangent is
+// the left perturbation of se3.h. The cost functions report their Jacobian with
+// respect to that tangent in the first six columns of the 7-wide block (the last is
+// zero) and PoseManifold::PlusJacobian is [I6; 0], so the product Ceres forms is the
+// true tangent Jacobian (the device VINS-Mono and others use).
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include "slam/se3.h"
+
+namespace mhslam::slam {
+
+class PoseManifold : public ceres::Manifold {
+ public:
+  int AmbientSize() const override { return 7; }
+  int TangentSize() const override { return 6; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override;
+  bool PlusJacobian(const double* x, double* jacobian) const override;
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override;
+  bool MinusJacobian(const double* x, double* jacobian) const override;
+};
+
+// Reprojection of a world point into a camera: residual (obs - proj) / sigma, pixels.
+// Blocks: T_c_w (7), X_w (3).
+class PointReprojectionCost : public ceres::SizedCostFunction<2, 7, 3> {
+ public:
+  PointReprojectionCost(const Eigen::Vector2d& observed, double sigma, double fx, double fy, double cx, double cy)
+      : obs_(observed), inv_sigma_(1.0 / sigma), fx_(fx), fy_(fy), cx_(cx), cy_(cy) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  Eigen::Vector2d obs_;
+  double inv_sigma_, fx_, fy_, cx_, cy_;
+};
+
+// The four corners of a square marker of known size: residual 8 = 4 x (obs - proj) / sigma.
+// Blocks: T_c_w (7), T_w_m (7).
+class MarkerReprojectionCost : public ceres::SizedCostFunction<8, 7, 7> {
+ public:
+  MarkerReprojectionCost(const std::array<Eigen::Vector2d, 4>& observed, double size, double sigma, double fx,
+                         double fy, double cx, double cy);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  std::array<Eigen::Vector2d, 4> obs_;
+  std::array<Eigen::Vector3d, 4> corners_m_;
+  double inv_sigma_, fx_, fy_, cx_, cy_;
+};
+
+}  // namespace mhslam::slam

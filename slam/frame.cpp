@@ -1,0 +1,47 @@
+#include "slam/frame.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mhslam::slam {
+
+ScalePyramid::ScalePyramid(int levels, double factor) {
+  double s = 1.0;
+  for (int l = 0; l < levels; ++l) {
+    scale.push_back(s);
+    sigma2.push_back(s * s);
+    inv_sigma2.push_back(1.0 / (s * s));
+    s *= factor;
+  }
+}
+
+FeatureGrid::FeatureGrid(const std::vector<Eigen::Vector2d>& points, int width, int height, int cell_px)
+    : cell_(cell_px), cols_((width + cell_px - 1) / cell_px), rows_((height + cell_px - 1) / cell_px) {
+  cells_.resize(static_cast<size_t>(cols_ * rows_));
+  for (size_t i = 0; i < points.size(); ++i) {
+    const int cx = std::clamp(static_cast<int>(points[i].x() / cell_), 0, cols_ - 1);
+    const int cy = std::clamp(static_cast<int>(points[i].y() / cell_), 0, rows_ - 1);
+    cells_[static_cast<size_t>(cy * cols_ + cx)].push_back(static_cast<int>(i));
+  }
+}
+
+void FeatureGrid::Query(const std::vector<Eigen::Vector2d>& points, double x, double y, double radius,
+                        std::vector<int>* out) const {
+  out->clear();
+  if (cols_ == 0) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor((x - radius) / cell_)));
+  const int x1 = std::min(cols_ - 1, static_cast<int>(std::floor((x + radius) / cell_)));
+  const int y0 = std::max(0, static_cast<int>(std::floor((y - radius) / cell_)));
+  const int y1 = std::min(rows_ - 1, static_cast<int>(std::floor((y + radius) / cell_)));
+  const double r2 = radius * radius;
+  for (int cy = y0; cy <= y1; ++cy) {
+    for (int cx = x0; cx <= x1; ++cx) {
+      for (int i : cells_[static_cast<size_t>(cy * cols_ + cx)]) {
+        const double dx = points[static_cast<size_t>(i)].x() - x, dy = points[static_cast<size_t>(i)].y() - y;
+        if (dx * dx + dy * dy <= r2) out->push_back(i);
+      }
+    }
+  }
+}
+
+}  // namespace mhslam::slam

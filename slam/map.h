@@ -1,0 +1,98 @@
+// The SLAM map: keyframes, map points and marker landmarks, addressed by dense ids
+// (indices into the map's vectors) so every loop over them is in a fixed order and
+// two runs are identical. Nothing is ever freed during a run: culled elements are
+// flagged bad and skipped.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "core/pose.h"
+#include "slam/frame.h"
+
+namespace mhslam::slam {
+
+struct KeyFrame {
+  int id = -1;
+  int frame_index = -1;  // index in the input sequence
+  double stamp = 0.0;
+  Pose3 T_c_w = Pose3::Identity();
+  FrameFeatures features;
+  FeatureGrid grid;
+  std::vector<int> point_of;     // map point id observed by each keypoint, or -1
+  std::map<int, int> covisible;  // keyframe id -> shared points + 10 x shared markers
+  bool bad = false;
+
+  Eigen::Vector3d Centre() const { return T_c_w.inverse().translation(); }
+  int TrackedPoints(const class Map& map, int min_observations) const;
+  // Neighbours by covisibility weight, heaviest first (ties by id).
+  std::vector<int> BestCovisible(int n) const;
+};
+
+struct MapPoint {
+  int id = -1;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // world
+  Descriptor descriptor{};
+  std::map<int, int> observations;  // keyframe id -> keypoint index
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // mean viewing direction (unit)
+  double min_distance = 0.0, max_distance = 0.0;      // scale-invariance range, metres
+  int first_keyframe = -1;
+  int visible = 1, found = 1;  // frames where it was predicted in view / matched
+  bool bad = false;
+  int last_seen_frame = -1;    // tracking bookkeeping
+  double FoundRatio() const { return static_cast<double>(found) / visible; }
+};
+
+struct MarkerObservationRef {
+  int keyframe = -1;
+  int index = -1;  // into the keyframe's features.markers
+};
+
+struct MapMarker {
+  int id = -1;        // dictionary id
+  double size = 0.0;  // metres
+  bool valid = false;  // pose known (else only observed, ambiguous so far)
+  Pose3 T_w_m = Pose3::Identity();
+  std::vector<MarkerObservationRef> observations;
+  // Corner positions in the world, ArUco order.
+  std::array<Eigen::Vector3d, 4> CornersWorld() const;
+};
+
+// Marker corners in the marker frame (x right, y up, z out of the wall), ArUco order,
+// the object points OpenCV's IPPE_SQUARE expects.
+std::array<Eigen::Vector3d, 4> MarkerCorners(double size);
+
+class Map {
+ public:
+  KeyFrame& AddKeyFrame();
+  MapPoint& AddPoint(const Eigen::Vector3d& position);
+  MapMarker& Marker(int id, double size);  // created on first use
+
+  KeyFrame& keyframe(int id) { return *keyframes_[static_cast<size_t>(id)]; }
+  const KeyFrame& keyframe(int id) const { return *keyframes_[static_cast<size_t>(id)]; }
+  MapPoint& point(int id) { return *points_[static_cast<size_t>(id)]; }
+  const MapPoint& point(int id) const { return *points_[static_cast<size_t>(id)]; }
+  int num_keyframes() const { return static_cast<int>(keyframes_.size()); }
+  int num_points() const { return static_cast<int>(points_.size()); }
+  int CountGoodPoints() const;
+  std::map<int, MapMarker>& markers() { return markers_; }
+  const std::map<int, MapMarker>& markers() const { return markers_; }
+  const MapMarker* FindMarker(int id) const;
+
+  // Observation bookkeeping (both directions).
+  void AddObservation(int point, int keyframe, int keypoint);
+  void EraseObservation(int point, int keyframe);
+  void SetBad(int point);
+  // Recomputes a point's normal, distance range and representative descriptor.
+  void UpdatePoint(int point, const ScalePyramid& pyramid);
+  // Rebuilds the covisibility weights of one keyframe (and its neighbours' entries).
+  void UpdateCovisibility(int keyframe);
+
+ private:
+  std::vector<std::unique_ptr<KeyFrame>> keyframes_;
+  std::vector<std::unique_ptr<MapPoint>> points_;
+  std::map<int, MapMarker> markers_;
+};
+
+}  // namespace mhslam::slam

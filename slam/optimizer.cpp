@@ -1,0 +1,247 @@
+#include "slam/optimizer.h"
+
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include "slam/ba_costs.h"
+
+namespace mhslam::slam {
+
+int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observations, Pose3* T_c_w,
+                 const PoseOptimizationOptions& options) {
+  auto& obs = *observations;
+  const double huber = std::sqrt(options.chi2);
+  int inliers = 0;
+  for (int round = 0; round < options.rounds; ++round) {
+    const bool robust = round < options.rounds - 1;
+    for (int it = 0; it < options.iterations; ++it) {
+      Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+      Vector6d g = Vector6d::Zero();
+      int used = 0;
+      for (const auto& o : obs) {
+        if (o.outlier) continue;
+        const Eigen::Vector3d p = *T_c_w * o.X_w;
+        if (p.z() <= 1e-6) continue;
+        const double iz = 1.0 / p.z();
+        const Eigen::Vector2d r(o.uv.x() - (cam.fx * p.x() * iz + cam.cx), o.uv.y() - (cam.fy * p.y() * iz + cam.cy));
+        Eigen::Matrix<double, 2, 3> Jp;
+        Jp << -cam.fx * iz, 0, cam.fx * p.x() * iz * iz, 0, -cam.fy * iz, cam.fy * p.y() * iz * iz;
+        Eigen::Matrix<double, 2, 6> J;
+        J.leftCols<3>() = Jp;
+        J.rightCols<3>() = -Jp * Skew(p);
+        double w = o.inv_sigma2 * o.weight;
+        if (robust) {
+          const double e = std::sqrt(r.squaredNorm() * o.inv_sigma2);
+          if (e > huber) w *= huber / e;
+        }
+        H.noalias() += w * J.transpose() * J;
+        g.noalias() += w * J.transpose() * r;
+        ++used;
+      }
+      if (used < 3) return 0;
+      const Vector6d delta = H.ldlt().solve(-g);
+      if (!delta.allFinite()) return 0;
+      *T_c_w = ExpSE3(delta) * *T_c_w;
+      if (delta.squaredNorm() < 1e-14) break;
+    }
+    // Classify every observation (outliers of earlier rounds may come back).
+    inliers = 0;
+    for (auto& o : obs) {
+      const Eigen::Vector3d p = *T_c_w * o.X_w;
+      if (p.z() <= 1e-6) {
+        o.outlier = true;
+        continue;
+      }
+      const double chi2 = (o.uv - cam.Project(p)).squaredNorm() * o.inv_sigma2;
+      o.outlier = chi2 > options.chi2;
+      inliers += o.outlier ? 0 : 1;
+    }
+    if (inliers < 6) break;
+  }
+  return inliers;
+}
+
+double MarkerCornerWeight(const LocalBaOptions& o, double point_weight, int markers) {
+  const double base = 1.0 / (o.marker_sigma_px * o.marker_sigma_px);
+  if (markers <= 0) return base;
+  const double f = o.marker_weight_fraction * std::min(1.0, static_cast<double>(markers) / o.markers_for_full_weight);
+  if (f <= 0.0 || f >= 1.0) return base;
+  return std::max(base, f / (1.0 - f) * point_weight / (4.0 * markers));
+}
+
+LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam, const ScalePyramid& pyramid,
+                                   const LocalBaOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  LocalBaStats stats;
+  // Local keyframes: the new one and its best neighbours.
+  std::set<int> local{kf_id};
+  for (int n : map->keyframe(kf_id).BestCovisible(options.max_local_keyframes - 1)) {
+    if (!map->keyframe(n).bad) local.insert(n);
+  }
+  std::set<int> points, markers;
+  for (int k : local) {
+    const KeyFrame& kf = map->keyframe(k);
+    for (int p : kf.point_of) {
+      if (p >= 0 && !map->point(p).bad) points.insert(p);
+    }
+    for (const auto& m : kf.features.markers) {
+      const MapMarker* mm = map->FindMarker(m.id);
+      if (mm && mm->valid) markers.insert(m.id);
+    }
+  }
+  // Fixed keyframes: others that see the local points or markers, most shared first.
+  std::map<int, int> outside;
+  for (int p : points) {
+    for (const auto& [k, idx] : map->point(p).observations) {
+      if (!local.count(k)) ++outside[k];
+    }
+  }
+  for (int m : markers) {
+    for (const auto& o : map->FindMarker(m)->observations) {
+      if (!local.count(o.keyframe)) outside[o.keyframe] += 10;
+    }
+  }
+  std::vector<std::pair<int, int>> by_weight;
+  for (const auto& [k, w] : outside) by_weight.emplace_back(-w, k);
+  std::sort(by_weight.begin(), by_weight.end());
+  std::set<int> fixed;
+  for (const auto& [w, k] : by_weight) {
+    if (static_cast<int>(fixed.size()) >= options.max_fixed_keyframes) break;
+    fixed.insert(k);
+  }
+  // Keyframe 0 anchors the world frame; with no outside keyframe, the oldest local is fixed.
+  if (local.count(0)) {
+    local.erase(0);
+    fixed.insert(0);
+  }
+  if (fixed.empty()) {
+    fixed.insert(*local.begin());
+    local.erase(local.begin());
+  }
+
+  // Parameter storage: one array for poses and markers, one for points, so the
+  // blocks' addresses (by which Ceres orders each elimination group) follow the ids
+  // and two runs eliminate in the same order (bit-identical results).
+  std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size());
+  std::vector<std::array<double, 3>> point_storage(points.size());
+  size_t next_pose = 0, next_point = 0;
+  std::map<int, double*> kf_params, mk_params, pt_params;
+  ceres::Problem::Options popts;
+  popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popts.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(popts);
+  PoseManifold manifold;
+  ceres::HuberLoss point_loss(std::sqrt(options.chi2));
+  ceres::HuberLoss marker_loss(std::sqrt(options.marker_chi2));
+  auto pose_block = [&](int k) -> double* {
+    auto [it, inserted] = kf_params.try_emplace(k, nullptr);
+    if (inserted) {
+      it->second = pose_storage[next_pose++].data();
+      PoseToParams(map->keyframe(k).T_c_w, it->second);
+      problem.AddParameterBlock(it->second, 7, &manifold);
+      if (fixed.count(k)) problem.SetParameterBlockConstant(it->second);
+    }
+    return it->second;
+  };
+  struct PointResidual {
+    ceres::ResidualBlockId id;
+    int point, keyframe;
+  };
+  std::vector<PointResidual> point_residuals;
+  ceres::ParameterBlockOrdering* ordering = new ceres::ParameterBlockOrdering;
+  for (int p : points) {
+    MapPoint& mp = map->point(p);
+    double* X = pt_params[p] = point_storage[next_point++].data();
+    X[0] = mp.position.x();
+    X[1] = mp.position.y();
+    X[2] = mp.position.z();
+    for (const auto& [k, idx] : mp.observations) {
+      if (!local.count(k) && !fixed.count(k)) continue;
+      const KeyFrame& kf = map->keyframe(k);
+      const int level = kf.features.octave[static_cast<size_t>(idx)];
+      auto* cost = new PointReprojectionCost(kf.features.points[static_cast<size_t>(idx)],
+                                             pyramid.scale[static_cast<size_t>(level)], cam.fx, cam.fy, cam.cx, cam.cy);
+      const auto id = problem.AddResidualBlock(cost, &point_loss, pose_block(k), X);
+      point_residuals.push_back({id, p, k});
+    }
+    ordering->AddElementToGroup(X, 0);
+  }
+  // Marker weight per keyframe, from the point observations it contributes.
+  std::map<int, double> point_weight;
+  std::map<int, int> marker_count;
+  for (int p : points) {
+    for (const auto& [k, idx] : map->point(p).observations) {
+      if (!local.count(k) && !fixed.count(k)) continue;
+      const int level = map->keyframe(k).features.octave[static_cast<size_t>(idx)];
+      point_weight[k] += pyramid.inv_sigma2[static_cast<size_t>(level)];
+    }
+  }
+  for (int m : markers) {
+    for (const auto& o : map->FindMarker(m)->observations) ++marker_count[o.keyframe];
+  }
+  for (int m : markers) {
+    double* P = mk_params[m] = pose_storage[next_pose++].data();
+    PoseToParams(map->FindMarker(m)->T_w_m, P);
+    problem.AddParameterBlock(P, 7, &manifold);
+    ordering->AddElementToGroup(P, 1);
+    const MapMarker& mm = *map->FindMarker(m);
+    for (const auto& o : mm.observations) {
+      if (!local.count(o.keyframe) && !fixed.count(o.keyframe)) continue;
+      const auto& obs = map->keyframe(o.keyframe).features.markers[static_cast<size_t>(o.index)];
+      const double w = MarkerCornerWeight(options, point_weight[o.keyframe], marker_count[o.keyframe]);
+      auto* cost = new MarkerReprojectionCost(obs.corners_undistorted, mm.size, 1.0 / std::sqrt(w), cam.fx,
+                                              cam.fy, cam.cx, cam.cy);
+      problem.AddResidualBlock(cost, &marker_loss, pose_block(o.keyframe), P);
+    }
+  }
+  for (auto& [k, params] : kf_params) ordering->AddElementToGroup(params, 1);
+  stats.local_keyframes = static_cast<int>(local.size());
+  stats.fixed_keyframes = static_cast<int>(fixed.size());
+  stats.points = static_cast<int>(points.size());
+  stats.markers = static_cast<int>(markers.size());
+  stats.observations = problem.NumResidualBlocks();
+  if (local.empty() || problem.NumResidualBlocks() == 0) {
+    delete ordering;
+    return stats;
+  }
+
+  ceres::Solver::Options sopts;
+  sopts.linear_solver_type = ceres::DENSE_SCHUR;
+  sopts.linear_solver_ordering.reset(ordering);
+  sopts.max_num_iterations = options.iterations;
+  sopts.num_threads = 1;
+  sopts.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(sopts, &problem, &summary);
+
+  // Remove outlying point observations and solve again.
+  std::vector<PointResidual> outliers;
+  for (const auto& r : point_residuals) {
+    double res[2];
+    problem.EvaluateResidualBlock(r.id, false, nullptr, res, nullptr);
+    const double* X = pt_params[r.point];
+    const Eigen::Vector3d p = ParamsToPose(kf_params[r.keyframe]) * Eigen::Vector3d(X[0], X[1], X[2]);
+    if (res[0] * res[0] + res[1] * res[1] > options.chi2 || p.z() <= 0) outliers.push_back(r);
+  }
+  if (!outliers.empty()) {
+    for (const auto& r : outliers) problem.RemoveResidualBlock(r.id);
+    ceres::Solve(sopts, &problem, &summary);
+  }
+
+  for (const auto& [k, params] : kf_params) {
+    if (local.count(k)) map->keyframe(k).T_c_w = ParamsToPose(params);
+  }
+  for (int m : markers) map->markers()[m].T_w_m = ParamsToPose(mk_params[m]);
+  for (int p : points) {
+    const double* X = pt_params[p];
+    map->point(p).position = Eigen::Vector3d(X[0], X[1], X[2]);
+  }
+  for (const auto& r : outliers) map->EraseObservation(r.point, r.keyframe);
+  for (int p : points) map->UpdatePoint(p, pyramid);
+  stats.outliers_removed = static_cast<int>(outliers.size());
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return stats;
+}
+
+}  // namespace mhslam::slam

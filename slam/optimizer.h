@@ -1,0 +1,59 @@
+// The optimisers: a dedicated Gauss-Newton pose refinement for tracking (points and
+// marker corners, Huber, ORB-SLAM's four-round outlier classification), and the
+// Ceres local bundle adjustment over keyframes, map points and markers.
+#pragma once
+
+#include <vector>
+
+#include "slam/frame.h"
+#include "slam/map.h"
+
+namespace mhslam::slam {
+
+struct PoseObservation {
+  Eigen::Vector3d X_w;    // world point (a map point or a marker corner)
+  Eigen::Vector2d uv;     // undistorted pixel observation
+  double inv_sigma2 = 1;  // 1 / pixel variance (the outlier test uses this)
+  double weight = 1;      // extra weight in the cost (marker corners)
+  bool outlier = false;   // output (and input: excluded from the first round when set)
+};
+
+struct PoseOptimizationOptions {
+  double chi2 = 5.991;   // 95 % of chi-square, 2 DoF
+  int rounds = 4;
+  int iterations = 10;   // per round
+};
+
+// Refines T_c_w; returns the number of inliers.
+int OptimizePose(const PinholeCamera& camera, std::vector<PoseObservation>* observations, Pose3* T_c_w,
+                 const PoseOptimizationOptions& options = {});
+
+struct LocalBaOptions {
+  int max_local_keyframes = 12;  // the new keyframe and its best covisible neighbours
+  int max_fixed_keyframes = 20;  // of those seeing the local points from outside
+  int iterations = 6;            // before and again after removing outliers
+  double marker_sigma_px = 1.0;  // marker corner measurement sigma
+  // UcoSLAM's markersOptWeight / minMarkersForMaxWeight: visible markers carry up to
+  // this fraction of the total weight of a view (all of it with this many markers),
+  // so a few marker corners are not drowned by hundreds of weak keypoint matches.
+  double marker_weight_fraction = 0.5;
+  int markers_for_full_weight = 5;
+  double chi2 = 5.991;           // point outlier threshold (2 DoF)
+  double marker_chi2 = 15.51;    // marker outlier threshold (8 DoF)
+};
+
+// Inverse variance of one marker corner in a view with `markers` markers whose point
+// observations sum to `point_weight` (sum of inverse variances): never less than the
+// corner's measurement weight.
+double MarkerCornerWeight(const LocalBaOptions& options, double point_weight, int markers);
+
+struct LocalBaStats {
+  int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
+  int observations = 0, outliers_removed = 0;
+  double seconds = 0.0;
+};
+
+LocalBaStats LocalBundleAdjustment(Map* map, int keyframe, const PinholeCamera& camera, const ScalePyramid& pyramid,
+                                   const LocalBaOptions& options = {});
+
+}  // namespace mhslam::slam

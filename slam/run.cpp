@@ -1,0 +1,319 @@
+#include "slam/run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/progress.h"
+#include "core/trajectory_io.h"
+#include "slam/frontend.h"
+#include "slam/sequence.h"
+
+namespace mhslam::slam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class FolderSource : public FrameSource {
+ public:
+  explicit FolderSource(const std::string& folder) : seq_(folder) {
+    // A calibration for another image size is an error before any work.
+    for (size_t i = 0; i < seq_.size(); ++i) {
+      const cv::Mat first = cv::imread(seq_.frame(i).path, cv::IMREAD_GRAYSCALE);
+      if (first.empty()) continue;
+      const CameraCalibration& c = seq_.calibration();
+      if (first.cols != c.image_width || first.rows != c.image_height) {
+        throw InputError(seq_.frame(i).path, 0,
+                         "the frame is " + std::to_string(first.cols) + "x" + std::to_string(first.rows) +
+                             " pixels but camera.yaml says " + std::to_string(c.image_width) + "x" +
+                             std::to_string(c.image_height));
+      }
+      break;
+    }
+  }
+  size_t size() const override { return seq_.size(); }
+  bool Next(InputFrame* f) override {
+    if (next_ >= seq_.size()) return false;
+    f->stamp = seq_.frame(next_).stamp;
+    f->warning.clear();
+    auto grey = seq_.LoadGrey(next_, &f->warning);
+    f->grey = grey ? *grey : cv::Mat();
+    ++next_;
+    return true;
+  }
+  const CameraCalibration& calibration() const override { return seq_.calibration(); }
+  std::string name() const override { return seq_.folder(); }
+
+ private:
+  Sequence seq_;
+  size_t next_ = 0;
+};
+
+struct Processed {
+  bool end = false;
+  InputFrame input;
+  FrameFeatures features;
+  FrontendTimes times;
+  double load_s = 0.0;
+};
+
+void AppendPoseTum(std::string* out, double stamp, const Pose3& T_w_c) {
+  const Eigen::Quaterniond q(T_w_c.linear());
+  AppendDouble(out, stamp);
+  for (double v : {T_w_c.translation().x(), T_w_c.translation().y(), T_w_c.translation().z(), q.x(), q.y(), q.z(),
+                   q.w()}) {
+    *out += ' ';
+    AppendDouble(out, v);
+  }
+  *out += '\n';
+}
+
+std::string FormatPoseYaml(const Pose3& T) {
+  const Eigen::Quaterniond q(T.linear());
+  std::string s = "{position: [";
+  for (int i = 0; i < 3; ++i) {
+    if (i) s += ", ";
+    AppendDouble(&s, T.translation()[i]);
+  }
+  s += "], quaternion_xyzw: [";
+  const double qv[4] = {q.x(), q.y(), q.z(), q.w()};
+  for (int i = 0; i < 4; ++i) {
+    if (i) s += ", ";
+    AppendDouble(&s, qv[i]);
+  }
+  return s + "]}";
+}
+
+struct PerFrameTimes {
+  double load_s = 0, orb_s = 0, markers_s = 0;
+};
+
+void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System& system,
+                  const std::vector<PerFrameTimes>& times, const RunSummary& summary, bool complete) {
+  namespace fs = std::filesystem;
+  const fs::path dir(opt.out_dir);
+  const Map& map = system.map();
+  std::string traj, kfs, tracking;
+  for (const FrameResult& r : system.results()) {
+    if (r.state != TrackState::kTracking) continue;
+    AppendPoseTum(&traj, r.stamp, system.FramePose(r));
+    AppendPoseTum(&tracking, r.stamp, r.T_w_c);
+  }
+  for (int k = 0; k < map.num_keyframes(); ++k) {
+    const KeyFrame& kf = map.keyframe(k);
+    if (!kf.bad) AppendPoseTum(&kfs, kf.stamp, kf.T_c_w.inverse());
+  }
+  WriteFileAtomic((dir / "trajectory.txt").string(), traj);
+  WriteFileAtomic((dir / "keyframes.txt").string(), kfs);
+  WriteFileAtomic((dir / "trajectory_tracking.txt").string(), tracking);
+
+  // map.yaml
+  std::string y = "# mhslam map (" + std::string(SlamModeName(opt.mode)) + " mode); poses T_w_x, world = first keyframe's camera\n";
+  y += "version: 1\nsource: \"" + source.name() + "\"\nmode: " + SlamModeName(opt.mode) + "\n";
+  y += "counts: {keyframes: " + std::to_string(summary.keyframes) + ", points: " + std::to_string(summary.points) +
+       ", markers: " + std::to_string(summary.markers) + ", walls: 0, rooms: 0}\n";
+  y += "keyframes:\n";
+  for (int k = 0; k < map.num_keyframes(); ++k) {
+    const KeyFrame& kf = map.keyframe(k);
+    if (kf.bad) continue;
+    y += "  - {id: " + std::to_string(kf.id) + ", frame: " + std::to_string(kf.frame_index) + ", stamp: ";
+    AppendDouble(&y, kf.stamp);
+    y += ", T_w_c: " + FormatPoseYaml(kf.T_c_w.inverse()) + "}\n";
+  }
+  y += "markers:\n";
+  for (const auto& [id, m] : map.markers()) {
+    if (!m.valid) continue;
+    y += "  - {id: " + std::to_string(id) + ", size: ";
+    AppendDouble(&y, m.size);
+    y += ", observations: " + std::to_string(m.observations.size()) + ", T_w_m: " + FormatPoseYaml(m.T_w_m) + "}\n";
+  }
+  y += "walls: []\nrooms: []\n";
+  y += "edges:\n  covisibility:\n";
+  for (int k = 0; k < map.num_keyframes(); ++k) {
+    for (const auto& [other, w] : map.keyframe(k).covisible) {
+      if (other > k) y += "    - [" + std::to_string(k) + ", " + std::to_string(other) + ", " + std::to_string(w) + "]\n";
+    }
+  }
+  y += "  marker_observations:\n";
+  for (const auto& [id, m] : map.markers()) {
+    if (!m.valid) continue;
+    for (const auto& o : m.observations) y += "    - [" + std::to_string(o.keyframe) + ", " + std::to_string(id) + "]\n";
+  }
+  WriteFileAtomic((dir / "map.yaml").string(), y);
+
+  // map.ply: binary little-endian points, grey (coloured by wall in semantic mode).
+  std::string body;
+  int n = 0;
+  for (int p = 0; p < map.num_points(); ++p) {
+    const MapPoint& mp = map.point(p);
+    if (mp.bad) continue;
+    const float xyz[3] = {static_cast<float>(mp.position.x()), static_cast<float>(mp.position.y()),
+                          static_cast<float>(mp.position.z())};
+    body.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+    const unsigned char rgb[3] = {160, 160, 160};
+    body.append(reinterpret_cast<const char*>(rgb), sizeof rgb);
+    ++n;
+  }
+  std::string ply = "ply\nformat binary_little_endian 1.0\ncomment mhslam map points, world frame\nelement vertex " +
+                    std::to_string(n) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar "
+                    "green\nproperty uchar blue\nend_header\n";
+  WriteFileAtomic((dir / "map.ply").string(), ply + body);
+
+  // stats.json
+  nlohmann::json j;
+  j["version"] = 1;
+  j["source"] = source.name();
+  j["mode"] = SlamModeName(opt.mode);
+  j["complete"] = complete;
+  j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
+                 {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
+                 {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers},
+                 {"seconds", summary.seconds}, {"fps", summary.fps}};
+  nlohmann::json frames = nlohmann::json::array();
+  std::vector<double> per_stage[6];
+  const auto& res = system.results();
+  for (size_t i = 0; i < res.size(); ++i) {
+    const FrameResult& r = res[i];
+    const PerFrameTimes& t = times[i];
+    frames.push_back({{"index", r.index},
+                      {"stamp", r.stamp},
+                      {"state", TrackStateName(r.state)},
+                      {"keyframe", r.keyframe},
+                      {"keypoints", r.keypoints},
+                      {"markers", r.markers_detected},
+                      {"markers_used", r.markers_used},
+                      {"matches", r.matches},
+                      {"inliers", r.inliers},
+                      {"reference_keyframe", r.reference_keyframe},
+                      {"ms", {{"load", t.load_s * 1e3},
+                              {"orb", t.orb_s * 1e3},
+                              {"markers", t.markers_s * 1e3},
+                              {"track", r.t_track_s * 1e3},
+                              {"mapping", r.t_mapping_s * 1e3}}}});
+    per_stage[0].push_back(t.load_s * 1e3);
+    per_stage[1].push_back(t.orb_s * 1e3);
+    per_stage[2].push_back(t.markers_s * 1e3);
+    per_stage[3].push_back(r.t_track_s * 1e3);
+    per_stage[4].push_back(r.t_mapping_s * 1e3);
+    per_stage[5].push_back((t.orb_s + t.markers_s + r.t_track_s) * 1e3);
+  }
+  const char* names[6] = {"load", "orb", "markers", "track", "mapping", "frontend_plus_track"};
+  nlohmann::json timing;
+  for (int s = 0; s < 6; ++s) {
+    auto v = per_stage[s];
+    if (v.empty()) continue;
+    std::sort(v.begin(), v.end());
+    double sum = 0;
+    for (double x : v) sum += x;
+    timing[names[s]] = {{"median_ms", v[v.size() / 2]},
+                        {"p95_ms", v[std::min(v.size() - 1, static_cast<size_t>(0.95 * static_cast<double>(v.size())))]},
+                        {"mean_ms", sum / static_cast<double>(v.size())},
+                        {"total_s", sum / 1e3}};
+  }
+  j["timing"] = timing;
+  j["frames"] = frames;
+  WriteFileAtomic((dir / "stats.json").string(), j.dump(1) + "\n");
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSource> OpenSequenceFolder(const std::string& folder) {
+  return std::make_unique<FolderSource>(folder);
+}
+
+SlamMode ParseSlamMode(const std::string& name) {
+  if (name == "baseline") return SlamMode::kBaseline;
+  if (name == "semantic") return SlamMode::kSemantic;
+  throw InputError("--mode: unknown mode '" + name + "' (expected baseline or semantic)");
+}
+
+const char* SlamModeName(SlamMode mode) { return mode == SlamMode::kBaseline ? "baseline" : "semantic"; }
+
+RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
+  if (options.mode == SlamMode::kSemantic) {
+    throw InputError("--mode semantic: the semantic layer (walls, rooms) is not built yet; use --mode baseline");
+  }
+  options.slam.Check();
+  const CameraCalibration& calib = source->calibration();
+  calib.Check(source->name());
+  std::filesystem::create_directories(options.out_dir);
+
+  Frontend frontend(calib, options.slam.orb, options.slam.markers);
+  System system(calib, options.slam);
+  const size_t total = options.max_frames ? std::min(options.max_frames, source->size()) : source->size();
+  Progress progress("run", total, options.quiet);
+  RunSummary summary;
+  std::vector<PerFrameTimes> times;
+  const auto start = Clock::now();
+
+  size_t requested = 0;
+  auto produce = [&]() -> Processed {
+    Processed p;
+    if ((options.max_frames && requested >= options.max_frames)) {
+      p.end = true;
+      return p;
+    }
+    const auto t0 = Clock::now();
+    if (!source->Next(&p.input)) {
+      p.end = true;
+      return p;
+    }
+    ++requested;
+    p.load_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (!p.input.grey.empty()) p.features = frontend.Process(p.input.grey, &p.times);
+    return p;
+  };
+  auto finish = [&](bool complete) {
+    summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    summary.fps = summary.seconds > 0 ? static_cast<double>(summary.frames) / summary.seconds : 0.0;
+    summary.keyframes = static_cast<size_t>(system.map().num_keyframes());
+    summary.points = static_cast<size_t>(system.map().CountGoodPoints());
+    summary.markers = 0;
+    for (const auto& [id, m] : system.map().markers()) summary.markers += m.valid ? 1 : 0;
+    WriteOutputs(options, *source, system, times, summary, complete);
+  };
+
+  try {
+    std::future<Processed> next = std::async(std::launch::async, produce);
+    int index = 0;
+    while (true) {
+      Processed cur = next.get();
+      if (cur.end) break;
+      next = std::async(std::launch::async, produce);
+      ++summary.frames;
+      if (cur.input.grey.empty()) {
+        ++summary.skipped;
+        std::cerr << "run: warning: " << cur.input.warning << "\n";
+        ++index;
+        continue;
+      }
+      const FrameResult& r = system.Track(index, cur.input.stamp, std::move(cur.features));
+      times.push_back({cur.load_s, cur.times.orb_s, cur.times.markers_s});
+      if (r.state == TrackState::kTracking) ++summary.tracked;
+      if (r.state == TrackState::kLost) ++summary.lost;
+      ++index;
+      progress.Update(summary.frames);
+    }
+    progress.Finish();
+  } catch (...) {
+    progress.Finish();
+    try {
+      finish(false);
+    } catch (...) {
+    }
+    throw;
+  }
+  finish(true);
+  return summary;
+}
+
+}  // namespace mhslam::slam

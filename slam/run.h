@@ -1,0 +1,59 @@
+// Running the SLAM over a recording and writing its outputs (DESIGN.md, "What the
+// SLAM writes"): trajectory.txt, keyframes.txt, map.yaml, map.ply, stats.json.
+// Frames are decoded and put through the front end one frame ahead of tracking on a
+// second thread; tracking and mapping stay in frame order, so runs are repeatable.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "core/calibration.h"
+#include "slam/system.h"
+
+namespace mhslam::slam {
+
+struct InputFrame {
+  double stamp = 0.0;
+  cv::Mat grey;  // empty: the frame could not be read (skipped, counted)
+  std::string warning;
+};
+
+// A recording, read in order.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual size_t size() const = 0;                // frames announced
+  virtual bool Next(InputFrame* frame) = 0;       // false at the end
+  virtual const CameraCalibration& calibration() const = 0;
+  virtual std::string name() const = 0;
+};
+
+// A sequence folder (camera.yaml, images.txt, optional rooms.yaml).
+std::unique_ptr<FrameSource> OpenSequenceFolder(const std::string& folder);
+
+enum class SlamMode { kBaseline, kSemantic };
+SlamMode ParseSlamMode(const std::string& name);  // throws InputError
+const char* SlamModeName(SlamMode mode);
+
+struct RunOptions {
+  std::string out_dir;
+  SlamMode mode = SlamMode::kBaseline;
+  SlamOptions slam;
+  size_t max_frames = 0;  // 0: all
+  bool quiet = false;
+};
+
+struct RunSummary {
+  size_t frames = 0, skipped = 0, tracked = 0, lost = 0, keyframes = 0, points = 0, markers = 0;
+  double seconds = 0.0, fps = 0.0;
+  double TrackedRatio() const { return frames ? static_cast<double>(tracked) / static_cast<double>(frames) : 0.0; }
+};
+
+// Runs the SLAM over `source` and writes the outputs into options.out_dir (each file
+// atomically). If the run fails part-way, what was tracked so far is still written.
+RunSummary RunSlam(FrameSource* source, const RunOptions& options);
+
+}  // namespace mhslam::slam

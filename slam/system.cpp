@@ -1,0 +1,740 @@
+#include "slam/system.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "slam/se3.h"
+
+namespace mhslam::slam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+const char* TrackStateName(TrackState s) {
+  switch (s) {
+    case TrackState::kNotInitialised: return "not_initialised";
+    case TrackState::kTracking: return "tracking";
+    case TrackState::kLost: return "lost";
+  }
+  return "?";
+}
+
+void SlamOptions::Check() const {
+  orb.Check();
+  markers.Check();
+  if (!(keyframe_ratio > 0.0 && keyframe_ratio < 1.0)) throw InputError("keyframe_ratio must be in (0, 1)");
+  if (!(max_keyframe_gap_s > 0.0)) throw InputError("max_keyframe_gap_s must be > 0");
+  if (min_inliers < 6) throw InputError("min_inliers must be >= 6");
+}
+
+struct System::Impl {
+  CameraCalibration calib;
+  SlamOptions opt;
+  PinholeCamera cam;
+  ScalePyramid pyramid;
+  Map map;
+  std::vector<FrameResult> results;
+  TrackState state = TrackState::kNotInitialised;
+
+  Pose3 last_T_c_w = Pose3::Identity();
+  std::optional<Pose3> velocity;   // T_c_w(k) * T_c_w(k-1)^-1
+  std::vector<int> last_matches;   // map point ids matched in the last tracked frame
+  int ref_kf = -1, last_kf = -1;
+  double last_kf_stamp = 0.0;
+  int last_kf_index = -1;
+  std::vector<int> recent_points;
+  std::vector<int> local_kfs, local_points;
+  std::vector<int> point_tag;      // per map point: frame index it was last put in a list
+  int tag = 0;
+
+  Impl(const CameraCalibration& c, const SlamOptions& o)
+      : calib(c), opt(o), cam(c), pyramid(o.orb.levels, o.orb.scale) {}
+
+  // ------------------------------------------------------------------ helpers
+  int NextTag() { return ++tag; }
+  bool Tagged(int p, int t) {
+    if (static_cast<size_t>(p) >= point_tag.size()) point_tag.resize(static_cast<size_t>(map.num_points()) + 1024, 0);
+    if (point_tag[static_cast<size_t>(p)] == t) return true;
+    point_tag[static_cast<size_t>(p)] = t;
+    return false;
+  }
+
+  int PredictLevel(double dist, double max_dist) const {
+    const int level = static_cast<int>(std::ceil(std::log(max_dist / dist) / std::log(opt.orb.scale)));
+    return std::clamp(level, 0, pyramid.levels() - 1);
+  }
+
+  // Marker corners of the mapped markers in view; `point_weight` is the sum of the
+  // point observations' inverse variances (for the UcoSLAM marker weighting).
+  void MarkerObservations(const FrameFeatures& f, std::vector<PoseObservation>* obs, std::vector<int>* marker_of,
+                          double point_weight = 0.0) {
+    int n = 0;
+    for (const auto& m : f.markers) {
+      const MapMarker* mm = map.FindMarker(m.id);
+      n += mm && mm->valid ? 1 : 0;
+    }
+    const double base = 1.0 / (opt.ba.marker_sigma_px * opt.ba.marker_sigma_px);
+    const double weight = MarkerCornerWeight(opt.ba, point_weight, n) / base;
+    for (size_t j = 0; j < f.markers.size(); ++j) {
+      const MapMarker* m = map.FindMarker(f.markers[j].id);
+      if (!m || !m->valid) continue;
+      const auto corners = m->CornersWorld();
+      for (int k = 0; k < 4; ++k) {
+        obs->push_back({corners[static_cast<size_t>(k)], f.markers[j].corners_undistorted[static_cast<size_t>(k)],
+                        base, weight, false});
+        marker_of->push_back(static_cast<int>(j));
+      }
+    }
+  }
+
+  // Sum of capped marker-corner chi-square errors of a pose.
+  double MarkerScore(const std::vector<PoseObservation>& obs, const Pose3& T) const {
+    double s = 0.0;
+    for (const auto& o : obs) {
+      const Eigen::Vector3d p = T * o.X_w;
+      s += p.z() <= 1e-3 ? 100.0 : std::min(100.0, (o.uv - cam.Project(p)).squaredNorm() * o.inv_sigma2);
+    }
+    return s;
+  }
+
+  // The best of the prediction and the poses each mapped marker's IPPE solutions imply.
+  // Without a trusted prediction (after a loss) only unambiguous marker views count,
+  // and *trusted is set when one was found.
+  Pose3 BestMarkerPose(const FrameFeatures& f, const std::vector<PoseObservation>& mobs, const Pose3& pred,
+                       bool have_prediction, bool* trusted) const {
+    Pose3 best = pred;
+    double best_score = have_prediction ? MarkerScore(mobs, pred) : 1e300;
+    *trusted = have_prediction;
+    for (const auto& m : f.markers) {
+      const MapMarker* mm = map.FindMarker(m.id);
+      if (!mm || !mm->valid) continue;
+      if (!have_prediction && m.Ratio() < opt.markers.min_ratio) continue;
+      for (int s = 0; s < (have_prediction ? 2 : 1); ++s) {
+        const Pose3 T = m.T_c_m[static_cast<size_t>(s)] * mm->T_w_m.inverse();
+        if (have_prediction) {
+          // A camera does not jump: far from the prediction is the flipped solution.
+          const Pose3 d = T * pred.inverse();
+          if (d.translation().norm() > opt.max_marker_jump_m ||
+              RotationAngle(d.linear()) > opt.max_marker_jump_deg * M_PI / 180.0) {
+            continue;
+          }
+        }
+        const double score = MarkerScore(mobs, T);
+        if (score < best_score) {
+          best_score = score;
+          best = T;
+          *trusted = true;
+        }
+      }
+    }
+    return best;
+  }
+
+  // Local keyframes (those sharing the seed points, and their neighbours) and their points.
+  void UpdateLocalMap(const std::vector<int>& seeds, const FrameFeatures& f) {
+    std::map<int, int> count;
+    for (int p : seeds) {
+      if (p < 0 || map.point(p).bad) continue;
+      for (const auto& [k, idx] : map.point(p).observations) ++count[k];
+    }
+    if (count.empty()) {
+      // No point in common: the keyframes that saw the markers in view, and the last one.
+      for (const auto& m : f.markers) {
+        const MapMarker* mm = map.FindMarker(m.id);
+        if (!mm || !mm->valid) continue;
+        for (const auto& o : mm->observations) count[o.keyframe] += 1;
+      }
+      if (last_kf >= 0) count[last_kf] += 1000;
+    }
+    std::vector<std::pair<int, int>> order;
+    for (const auto& [k, c] : count) {
+      if (!map.keyframe(k).bad) order.emplace_back(-c, k);
+    }
+    std::sort(order.begin(), order.end());
+    local_kfs.clear();
+    for (const auto& [c, k] : order) {
+      if (local_kfs.size() >= 40) break;
+      local_kfs.push_back(k);
+    }
+    if (!local_kfs.empty()) ref_kf = local_kfs.front();
+    const size_t direct = local_kfs.size();
+    for (size_t i = 0; i < direct && local_kfs.size() < 60; ++i) {
+      for (int n : map.keyframe(local_kfs[i]).BestCovisible(10)) {
+        if (std::find(local_kfs.begin(), local_kfs.end(), n) == local_kfs.end()) local_kfs.push_back(n);
+      }
+    }
+    const int t = NextTag();
+    local_points.clear();
+    for (int k : local_kfs) {
+      for (int p : map.keyframe(k).point_of) {
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) local_points.push_back(p);
+      }
+    }
+  }
+
+  // Matches map points to keypoints by projection; returns the points predicted in view.
+  int SearchByProjection(const FrameFeatures& f, const FeatureGrid& grid, const std::vector<int>& points,
+                         const Pose3& T_c_w, double radius, std::vector<int>* matches, bool count_visible) {
+    const Eigen::Vector3d Ow = T_c_w.inverse().translation();
+    const int t = NextTag();
+    for (int p : *matches) {
+      if (p >= 0) Tagged(p, t);
+    }
+    std::vector<int> cand;
+    int in_view = 0;
+    for (int p : points) {
+      MapPoint& mp = map.point(p);
+      if (mp.bad || Tagged(p, t)) continue;
+      const Eigen::Vector3d pc = T_c_w * mp.position;
+      if (pc.z() < 0.05) continue;
+      const Eigen::Vector2d uv = cam.Project(pc);
+      if (!cam.Inside(uv)) continue;
+      const Eigen::Vector3d po = mp.position - Ow;
+      const double dist = po.norm();
+      if (dist < 0.8 * mp.min_distance || dist > 1.2 * mp.max_distance) continue;
+      if (po.dot(mp.normal) < 0.5 * dist) continue;
+      ++in_view;
+      if (count_visible) ++mp.visible;
+      const int level = PredictLevel(dist, mp.max_distance);
+      grid.Query(f.points, uv.x(), uv.y(), radius * pyramid.scale[static_cast<size_t>(level)], &cand);
+      int best = 256, best2 = 256, best_i = -1, best_level = -1, best_level2 = -1;
+      for (int i : cand) {
+        if ((*matches)[static_cast<size_t>(i)] >= 0) continue;
+        const int oct = f.octave[static_cast<size_t>(i)];
+        if (oct < level - 1 || oct > level + 1) continue;
+        const int d = HammingDistance(mp.descriptor, f.descriptors[static_cast<size_t>(i)]);
+        if (d < best) {
+          best2 = best;
+          best_level2 = best_level;
+          best = d;
+          best_i = i;
+          best_level = oct;
+        } else if (d < best2) {
+          best2 = d;
+          best_level2 = oct;
+        }
+      }
+      if (best_i < 0 || best > opt.match_threshold) continue;
+      if (best_level == best_level2 && best > 0.8 * best2) continue;
+      (*matches)[static_cast<size_t>(best_i)] = p;
+    }
+    return in_view;
+  }
+
+  // Pose refinement over the matched points and the mapped markers; drops outlier
+  // matches. Returns point inliers; *markers_used counts markers with all corners in.
+  int Refine(const FrameFeatures& f, std::vector<int>* matches, Pose3* T, int* markers_used) {
+    std::vector<PoseObservation> obs;
+    std::vector<int> kp_of;  // keypoint index of each point observation
+    for (size_t i = 0; i < matches->size(); ++i) {
+      const int p = (*matches)[i];
+      if (p < 0) continue;
+      obs.push_back({map.point(p).position, f.points[i], pyramid.inv_sigma2[static_cast<size_t>(f.octave[i])], 1.0,
+                     false});
+      kp_of.push_back(static_cast<int>(i));
+    }
+    const size_t n_points = obs.size();
+    double point_weight = 0.0;
+    for (const auto& o : obs) point_weight += o.inv_sigma2;
+    std::vector<int> marker_of;
+    MarkerObservations(f, &obs, &marker_of, point_weight);
+    OptimizePose(cam, &obs, T);
+    int inliers = 0;
+    for (size_t k = 0; k < n_points; ++k) {
+      if (obs[k].outlier) {
+        (*matches)[static_cast<size_t>(kp_of[k])] = -1;
+      } else {
+        ++inliers;
+      }
+    }
+    *markers_used = 0;
+    for (size_t k = n_points; k + 3 < obs.size(); k += 4) {
+      bool all = true;
+      for (size_t c = 0; c < 4; ++c) all = all && !obs[k + c].outlier;
+      *markers_used += all ? 1 : 0;
+    }
+    return inliers;
+  }
+
+  bool TrackFrame(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, Pose3* T_out,
+                  std::vector<int>* matches, FrameResult* r) {
+    const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
+    std::vector<PoseObservation> mobs;
+    std::vector<int> marker_of;
+    MarkerObservations(f, &mobs, &marker_of);
+    bool marker_trusted = false;
+    const bool have_markers = !mobs.empty();
+    Pose3 guess = have_markers ? BestMarkerPose(f, mobs, pred, continuous, &marker_trusted) : pred;
+    const bool use_markers = have_markers && marker_trusted;
+    if (use_markers) {
+      // The markers alone first: a good prediction for the point search.
+      Pose3 T_markers = guess;
+      if (OptimizePose(cam, &mobs, &T_markers) >= 4) guess = T_markers;
+    }
+
+    UpdateLocalMap(last_matches, f);
+    const size_t n = f.size();
+    int markers_used = 0, inliers = 0;
+    Pose3 T = guess;
+    // Stage 1: a wide search around the prediction; then wider, then from the reference keyframe.
+    const double radii[3] = {velocity ? 15.0 : 30.0, 50.0, 50.0};
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      if (attempt == 2) {
+        if (ref_kf < 0) break;
+        guess = map.keyframe(ref_kf).T_c_w;
+      }
+      T = guess;
+      matches->assign(n, -1);
+      SearchByProjection(f, grid, local_points, T, radii[attempt], matches, false);
+      inliers = Refine(f, matches, &T, &markers_used);
+      if (inliers >= opt.min_inliers || markers_used > 0) break;
+    }
+    // After a loss, an ambiguous marker alone cannot restart tracking (its flipped
+    // solution fits as well); points must confirm.
+    if (!continuous && !use_markers) markers_used = 0;
+    if (inliers < 10 && markers_used == 0) return false;
+    // Stage 2: the local map around the refined pose, narrow search.
+    std::vector<int> seeds;
+    for (int p : *matches) {
+      if (p >= 0) seeds.push_back(p);
+    }
+    UpdateLocalMap(seeds, f);
+    SearchByProjection(f, grid, local_points, T, 4.0, matches, true);
+    inliers = Refine(f, matches, &T, &markers_used);
+    int matched = 0;
+    for (int p : *matches) {
+      if (p < 0) continue;
+      ++matched;
+      ++map.point(p).found;
+    }
+    if (!continuous && !use_markers) markers_used = 0;
+    r->matches = matched;
+    r->inliers = inliers;
+    r->markers_used = markers_used;
+    *T_out = T;
+    const int needed = continuous ? opt.min_inliers : 2 * opt.min_inliers;
+    return inliers >= needed || markers_used > 0;
+  }
+
+  // ------------------------------------------------------------ initialisation
+  bool Initialise(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
+    int best = -1;
+    for (size_t j = 0; j < f.markers.size(); ++j) {
+      const auto& m = f.markers[j];
+      if (m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_min_marker_side_px) continue;
+      if (best < 0 || m.side_px > f.markers[static_cast<size_t>(best)].side_px) best = static_cast<int>(j);
+    }
+    if (best < 0) return false;
+    CreateKeyFrame(f, index, stamp, Pose3::Identity(), std::vector<int>(f.size(), -1));
+    r->keyframe = true;
+    last_T_c_w = Pose3::Identity();
+    velocity.reset();
+    return true;
+  }
+
+  // ------------------------------------------------------------ keyframes
+  bool NeedKeyFrame(const FrameFeatures& f, const Pose3& T, int inliers, double stamp, int index) {
+    if (index - last_kf_index < 1) return false;
+    if (stamp - last_kf_stamp >= opt.max_keyframe_gap_s) return true;
+    const KeyFrame& ref = map.keyframe(ref_kf);
+    const int ref_tracked = ref.TrackedPoints(map, map.num_keyframes() <= 2 ? 2 : 3);
+    if (ref_tracked < 50) {
+      const double baseline = (T.inverse().translation() - map.keyframe(last_kf).Centre()).norm();
+      if (baseline >= opt.bootstrap_baseline) return true;
+    } else if (inliers < opt.keyframe_ratio * ref_tracked && inliers > 15) {
+      return true;
+    }
+    for (const auto& m : f.markers) {
+      const MapMarker* mm = map.FindMarker(m.id);
+      if (m.side_px < 20) continue;
+      if (!mm) return true;
+      if (!mm->valid && index - last_kf_index >= 5) return true;
+    }
+    return false;
+  }
+
+  void TryInitMarker(MapMarker* mm) {
+    // One unambiguous view is enough: take the largest.
+    int best = -1;
+    double best_side = 0.0;
+    for (size_t i = 0; i < mm->observations.size(); ++i) {
+      const auto& o = mm->observations[i];
+      const auto& m = map.keyframe(o.keyframe).features.markers[static_cast<size_t>(o.index)];
+      if (m.Ratio() >= opt.markers.min_ratio && m.side_px > best_side) {
+        best_side = m.side_px;
+        best = static_cast<int>(i);
+      }
+    }
+    if (best >= 0) {
+      const auto& o = mm->observations[static_cast<size_t>(best)];
+      const KeyFrame& kf = map.keyframe(o.keyframe);
+      mm->T_w_m = kf.T_c_w.inverse() * kf.features.markers[static_cast<size_t>(o.index)].T_c_m[0];
+      mm->valid = true;
+      return;
+    }
+    if (mm->observations.size() < 2) return;
+    // Ambiguous views: the candidate (each view's two solutions) that explains all views.
+    std::vector<std::pair<double, Pose3>> cands;
+    for (const auto& o : mm->observations) {
+      const KeyFrame& kf = map.keyframe(o.keyframe);
+      for (int s = 0; s < 2; ++s) {
+        const Pose3 T_w_m = kf.T_c_w.inverse() * kf.features.markers[static_cast<size_t>(o.index)].T_c_m[static_cast<size_t>(s)];
+        double err = 0.0;
+        const auto corners = MarkerCorners(mm->size);
+        for (const auto& v : mm->observations) {
+          const KeyFrame& kv = map.keyframe(v.keyframe);
+          const auto& mv = kv.features.markers[static_cast<size_t>(v.index)];
+          for (int c = 0; c < 4; ++c) {
+            const Eigen::Vector3d pc = kv.T_c_w * (T_w_m * corners[static_cast<size_t>(c)]);
+            err += pc.z() <= 1e-3 ? 1e4 : (mv.corners_undistorted[static_cast<size_t>(c)] - cam.Project(pc)).squaredNorm();
+          }
+        }
+        cands.emplace_back(std::sqrt(err / (4.0 * static_cast<double>(mm->observations.size()))), T_w_m);
+      }
+    }
+    std::sort(cands.begin(), cands.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    const auto& [best_err, best_T] = cands.front();
+    double other = 1e9;
+    for (const auto& [e, T] : cands) {
+      if (RotationAngle(T.linear().transpose() * best_T.linear()) > 20.0 * M_PI / 180.0) {
+        other = e;
+        break;
+      }
+    }
+    if (best_err < 3.0 && other > 2.0 * best_err) {
+      mm->T_w_m = best_T;
+      mm->valid = true;
+    }
+  }
+
+  void CullRecentPoints(int kf_id) {
+    std::vector<int> keep;
+    for (int p : recent_points) {
+      MapPoint& mp = map.point(p);
+      if (mp.bad) continue;
+      if (mp.FoundRatio() < 0.25) {
+        map.SetBad(p);
+      } else if (kf_id - mp.first_keyframe >= 2 && mp.observations.size() <= 2) {
+        map.SetBad(p);
+      } else if (kf_id - mp.first_keyframe < 3) {
+        keep.push_back(p);
+      }
+    }
+    recent_points.swap(keep);
+  }
+
+  double MedianDepth(const KeyFrame& kf) const {
+    std::vector<double> z;
+    for (int p : kf.point_of) {
+      if (p >= 0 && !map.point(p).bad) z.push_back((kf.T_c_w * map.point(p).position).z());
+    }
+    if (z.empty()) {
+      for (const auto& m : kf.features.markers) z.push_back(m.T_c_m[0].translation().z());
+    }
+    return z.empty() ? 3.0 : Median(z);
+  }
+
+  bool Triangulate(const KeyFrame& k1, int i1, const KeyFrame& k2, int i2, Eigen::Vector3d* X) const {
+    const Eigen::Vector3d b1 = cam.Bearing(k1.features.points[static_cast<size_t>(i1)]);
+    const Eigen::Vector3d b2 = cam.Bearing(k2.features.points[static_cast<size_t>(i2)]);
+    const Eigen::Vector3d r1 = k1.T_c_w.linear().transpose() * b1, r2 = k2.T_c_w.linear().transpose() * b2;
+    const double cos_par = r1.dot(r2) / (r1.norm() * r2.norm());
+    if (cos_par > std::cos(opt.min_parallax_deg * M_PI / 180.0) || cos_par < 0) return false;
+    Eigen::Matrix4d A;
+    const Eigen::Matrix<double, 3, 4> P1 = k1.T_c_w.matrix().topRows<3>(), P2 = k2.T_c_w.matrix().topRows<3>();
+    A.row(0) = b1.x() * P1.row(2) - P1.row(0);
+    A.row(1) = b1.y() * P1.row(2) - P1.row(1);
+    A.row(2) = b2.x() * P2.row(2) - P2.row(0);
+    A.row(3) = b2.y() * P2.row(2) - P2.row(1);
+    const Eigen::JacobiSVD<Eigen::Matrix4d> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d h = svd.matrixV().col(3);
+    if (std::abs(h(3)) < 1e-12) return false;
+    *X = h.head<3>() / h(3);
+    for (const auto* kp : {&k1, &k2}) {
+      const int i = kp == &k1 ? i1 : i2;
+      const Eigen::Vector3d pc = kp->T_c_w * *X;
+      if (pc.z() <= 0) return false;
+      const int oct = kp->features.octave[static_cast<size_t>(i)];
+      const double chi2 = (kp->features.points[static_cast<size_t>(i)] - cam.Project(pc)).squaredNorm() *
+                          pyramid.inv_sigma2[static_cast<size_t>(oct)];
+      if (chi2 > 5.991) return false;
+    }
+    // Scale consistency: the distance ratio must agree with the pyramid levels.
+    const double d1 = (*X - k1.Centre()).norm(), d2 = (*X - k2.Centre()).norm();
+    const double ratio_dist = d2 / d1;
+    const double ratio_oct = pyramid.scale[static_cast<size_t>(k1.features.octave[static_cast<size_t>(i1)])] /
+                             pyramid.scale[static_cast<size_t>(k2.features.octave[static_cast<size_t>(i2)])];
+    return ratio_dist * 1.8 > ratio_oct && ratio_dist < ratio_oct * 1.8;
+  }
+
+  std::vector<int> TriangulationNeighbours(const KeyFrame& kf) const {
+    std::vector<int> nbs = kf.BestCovisible(opt.triangulation_neighbours);
+    for (int k = kf.id - 1; k >= 0 && k >= kf.id - 3; --k) {
+      if (!map.keyframe(k).bad && std::find(nbs.begin(), nbs.end(), k) == nbs.end()) nbs.push_back(k);
+    }
+    return nbs;
+  }
+
+  void CreateNewPoints(int kf_id) {
+    KeyFrame& k1 = map.keyframe(kf_id);
+    const Eigen::Matrix3d Kinv = calib.K().inverse();
+    const Eigen::Vector3d O1 = k1.Centre();
+    for (int nb : TriangulationNeighbours(k1)) {
+      KeyFrame& k2 = map.keyframe(nb);
+      const double baseline = (k2.Centre() - O1).norm();
+      if (baseline / MedianDepth(k2) < 0.01) continue;
+      const Pose3 T21 = k2.T_c_w * k1.T_c_w.inverse();
+      const Eigen::Matrix3d F21 = Kinv.transpose() * Skew(T21.translation()) * T21.linear() * Kinv;
+      std::vector<int> un2;
+      for (size_t j = 0; j < k2.point_of.size(); ++j) {
+        if (k2.point_of[j] < 0) un2.push_back(static_cast<int>(j));
+      }
+      std::vector<int> match_of2(k2.point_of.size(), -1), dist_of2(k2.point_of.size(), 256);
+      for (size_t i = 0; i < k1.point_of.size(); ++i) {
+        if (k1.point_of[i] >= 0) continue;
+        const Eigen::Vector3d l = F21 * k1.features.points[i].homogeneous();
+        const double ln = std::sqrt(l.x() * l.x() + l.y() * l.y());
+        if (ln < 1e-12) continue;
+        const Eigen::Vector3d ll = l / ln;
+        const Descriptor& d1 = k1.features.descriptors[i];
+        int best = 256, best2 = 256, best_j = -1;
+        for (int j : un2) {
+          const auto& x2 = k2.features.points[static_cast<size_t>(j)];
+          const double e = ll.x() * x2.x() + ll.y() * x2.y() + ll.z();
+          const int oct = k2.features.octave[static_cast<size_t>(j)];
+          if (e * e > 3.84 * pyramid.sigma2[static_cast<size_t>(oct)]) continue;
+          const int d = HammingDistance(d1, k2.features.descriptors[static_cast<size_t>(j)]);
+          if (d < best) {
+            best2 = best;
+            best = d;
+            best_j = j;
+          } else if (d < best2) {
+            best2 = d;
+          }
+        }
+        if (best_j < 0 || best > opt.triangulation_threshold || best > 0.75 * best2) continue;
+        if (best < dist_of2[static_cast<size_t>(best_j)]) {
+          dist_of2[static_cast<size_t>(best_j)] = best;
+          match_of2[static_cast<size_t>(best_j)] = static_cast<int>(i);
+        }
+      }
+      for (size_t j = 0; j < match_of2.size(); ++j) {
+        const int i = match_of2[j];
+        if (i < 0 || k1.point_of[static_cast<size_t>(i)] >= 0) continue;
+        Eigen::Vector3d X;
+        if (!Triangulate(k1, i, k2, static_cast<int>(j), &X)) continue;
+        MapPoint& mp = map.AddPoint(X);
+        mp.first_keyframe = kf_id;
+        map.AddObservation(mp.id, kf_id, i);
+        map.AddObservation(mp.id, nb, static_cast<int>(j));
+        map.UpdatePoint(mp.id, pyramid);
+        recent_points.push_back(mp.id);
+      }
+    }
+  }
+
+  // Projects `points` into keyframe `target`: adds observations, merges duplicates.
+  void FuseInto(int target_id, const std::vector<int>& points) {
+    KeyFrame& kf = map.keyframe(target_id);
+    const Eigen::Vector3d Ow = kf.Centre();
+    std::vector<int> cand;
+    for (int p : points) {
+      MapPoint& mp = map.point(p);
+      if (mp.bad || mp.observations.count(target_id)) continue;
+      const Eigen::Vector3d pc = kf.T_c_w * mp.position;
+      if (pc.z() < 0.05) continue;
+      const Eigen::Vector2d uv = cam.Project(pc);
+      if (!cam.Inside(uv)) continue;
+      const Eigen::Vector3d po = mp.position - Ow;
+      const double dist = po.norm();
+      if (dist < 0.8 * mp.min_distance || dist > 1.2 * mp.max_distance || po.dot(mp.normal) < 0.5 * dist) continue;
+      const int level = PredictLevel(dist, mp.max_distance);
+      kf.grid.Query(kf.features.points, uv.x(), uv.y(), 3.0 * pyramid.scale[static_cast<size_t>(level)], &cand);
+      int best = 256, best_i = -1;
+      for (int i : cand) {
+        const int oct = kf.features.octave[static_cast<size_t>(i)];
+        if (oct < level - 1 || oct > level) continue;
+        if ((kf.features.points[static_cast<size_t>(i)] - uv).squaredNorm() * pyramid.inv_sigma2[static_cast<size_t>(oct)] > 5.991) continue;
+        const int d = HammingDistance(mp.descriptor, kf.features.descriptors[static_cast<size_t>(i)]);
+        if (d < best) {
+          best = d;
+          best_i = i;
+        }
+      }
+      if (best_i < 0 || best > 50) continue;
+      const int q = kf.point_of[static_cast<size_t>(best_i)];
+      if (q < 0) {
+        map.AddObservation(p, target_id, best_i);
+        map.UpdatePoint(p, pyramid);
+      } else if (q != p && !map.point(q).bad) {
+        const bool keep_q = map.point(q).observations.size() >= mp.observations.size();
+        Replace(keep_q ? p : q, keep_q ? q : p);
+      }
+    }
+  }
+
+  void Replace(int from, int to) {
+    MapPoint& a = map.point(from);
+    MapPoint& b = map.point(to);
+    const auto obs = a.observations;
+    for (const auto& [k, idx] : obs) map.keyframe(k).point_of[static_cast<size_t>(idx)] = -1;
+    a.observations.clear();
+    a.bad = true;
+    for (const auto& [k, idx] : obs) {
+      if (!b.observations.count(k)) map.AddObservation(to, k, idx);
+    }
+    b.visible += a.visible;
+    b.found += a.found;
+    map.UpdatePoint(to, pyramid);
+  }
+
+  void Fuse(int kf_id) {
+    const std::vector<int> nbs = map.keyframe(kf_id).BestCovisible(opt.triangulation_neighbours);
+    std::vector<int> own;
+    for (int p : map.keyframe(kf_id).point_of) {
+      if (p >= 0) own.push_back(p);
+    }
+    for (int nb : nbs) FuseInto(nb, own);
+    std::vector<int> theirs;
+    const int t = NextTag();
+    for (int nb : nbs) {
+      for (int p : map.keyframe(nb).point_of) {
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) theirs.push_back(p);
+      }
+    }
+    FuseInto(kf_id, theirs);
+  }
+
+  void CreateKeyFrame(const FrameFeatures& f, int index, double stamp, const Pose3& T_c_w,
+                      const std::vector<int>& matches) {
+    KeyFrame& kf = map.AddKeyFrame();
+    kf.frame_index = index;
+    kf.stamp = stamp;
+    kf.T_c_w = T_c_w;
+    kf.features = f;
+    kf.grid = FeatureGrid(kf.features.points, calib.image_width, calib.image_height);
+    kf.point_of.assign(f.size(), -1);
+    for (size_t i = 0; i < matches.size(); ++i) {
+      const int p = matches[i];
+      if (p < 0 || map.point(p).bad || map.point(p).observations.count(kf.id)) continue;
+      map.AddObservation(p, kf.id, static_cast<int>(i));
+      map.UpdatePoint(p, pyramid);
+    }
+    for (size_t j = 0; j < kf.features.markers.size(); ++j) {
+      MapMarker& mm = map.Marker(kf.features.markers[j].id, opt.markers.marker_size);
+      mm.observations.push_back({kf.id, static_cast<int>(j)});
+      if (!mm.valid) TryInitMarker(&mm);
+    }
+    last_kf = ref_kf = kf.id;
+    last_kf_stamp = stamp;
+    last_kf_index = index;
+  }
+
+  void LocalMapping(int kf_id, FrameResult* r) {
+    map.UpdateCovisibility(kf_id);
+    CullRecentPoints(kf_id);
+    CreateNewPoints(kf_id);
+    map.UpdateCovisibility(kf_id);
+    Fuse(kf_id);
+    map.UpdateCovisibility(kf_id);
+    if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, opt.ba);
+    last_matches.clear();
+    for (int p : map.keyframe(kf_id).point_of) {
+      if (p >= 0 && !map.point(p).bad) last_matches.push_back(p);
+    }
+  }
+};
+
+System::System(const CameraCalibration& calibration, const SlamOptions& options)
+    : impl_(std::make_unique<Impl>(calibration, options)) {
+  options.Check();
+  calibration.Check();
+}
+
+System::~System() = default;
+
+const Map& System::map() const { return impl_->map; }
+const std::vector<FrameResult>& System::results() const { return impl_->results; }
+const SlamOptions& System::options() const { return impl_->opt; }
+
+Pose3 System::FramePose(const FrameResult& r) const {
+  if (r.reference_keyframe < 0) return r.T_w_c;
+  return (r.T_c_ref * impl_->map.keyframe(r.reference_keyframe).T_c_w).inverse();
+}
+
+const FrameResult& System::Track(int index, double stamp, FrameFeatures features) {
+  Impl& s = *impl_;
+  const auto t0 = Clock::now();
+  FrameResult r;
+  r.index = index;
+  r.stamp = stamp;
+  r.keypoints = static_cast<int>(features.size());
+  r.markers_detected = static_cast<int>(features.markers.size());
+  if (s.state == TrackState::kNotInitialised) {
+    if (s.Initialise(features, index, stamp, &r)) {
+      s.state = TrackState::kTracking;
+      const auto t1 = Clock::now();
+      s.LocalMapping(s.last_kf, &r);
+      r.t_mapping_s = Seconds(t1, Clock::now());
+      r.state = TrackState::kTracking;
+      r.reference_keyframe = s.last_kf;
+      r.T_w_c = Pose3::Identity();
+    }
+    r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
+    s.results.push_back(r);
+    return s.results.back();
+  }
+  const FeatureGrid grid(features.points, s.calib.image_width, s.calib.image_height);
+  Pose3 T;
+  std::vector<int> matches;
+  const bool continuous = !s.results.empty() && s.results.back().state == TrackState::kTracking;
+  const bool ok = s.TrackFrame(features, grid, continuous, &T, &matches, &r);
+  const auto t1 = Clock::now();
+  r.t_track_s = Seconds(t0, t1);
+  if (!ok) {
+    s.state = TrackState::kLost;
+    s.velocity.reset();
+    r.state = TrackState::kLost;
+    s.results.push_back(r);
+    return s.results.back();
+  }
+  s.state = r.state = TrackState::kTracking;
+  // A lost stretch breaks the motion model.
+  if (continuous) {
+    s.velocity = T * s.last_T_c_w.inverse();
+  } else {
+    s.velocity.reset();
+  }
+  s.last_T_c_w = T;
+  r.T_w_c = T.inverse();
+  if (s.NeedKeyFrame(features, T, r.inliers, stamp, index)) {
+    s.CreateKeyFrame(features, index, stamp, T, matches);
+    r.keyframe = true;
+    s.LocalMapping(s.last_kf, &r);
+    r.t_mapping_s = Seconds(t1, Clock::now());
+    s.last_T_c_w = s.map.keyframe(s.last_kf).T_c_w;  // the optimised pose
+    r.T_w_c = s.last_T_c_w.inverse();
+  } else {
+    s.last_matches.clear();
+    for (int p : matches) {
+      if (p >= 0) s.last_matches.push_back(p);
+    }
+  }
+  r.reference_keyframe = s.ref_kf;
+  r.T_c_ref = s.last_T_c_w * s.map.keyframe(s.ref_kf).T_c_w.inverse();
+  s.results.push_back(r);
+  return s.results.back();
+}
+
+}  // namespace mhslam::slam

@@ -1,0 +1,76 @@
+// The monocular ORB + marker SLAM (UcoSLAM-style baseline): initialisation from an
+// unambiguous marker, tracking against the local map (motion model, projection
+// search, Gauss-Newton pose refinement over points and marker corners), keyframe
+// policy, and synchronous local mapping (marker landmarks, triangulation, fusion,
+// point culling, Ceres local bundle adjustment). Frames go in in order; the same
+// input gives the same output.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/calibration.h"
+#include "slam/frame.h"
+#include "slam/map.h"
+#include "slam/optimizer.h"
+#include "slam/orb_extractor.h"
+
+namespace mhslam::slam {
+
+enum class TrackState { kNotInitialised, kTracking, kLost };
+const char* TrackStateName(TrackState s);
+
+struct SlamOptions {
+  OrbOptions orb;
+  MarkerDetectorOptions markers;
+  double init_min_marker_side_px = 30.0;  // an initialising marker must be at least this big
+  double max_marker_jump_m = 0.25;   // while tracking, a marker pose this far from the
+  double max_marker_jump_deg = 15.0; // motion model's prediction is not believed
+  double keyframe_ratio = 0.6;     // keyframe when inliers < ratio x the reference keyframe's tracked points
+  double max_keyframe_gap_s = 1.0; // ... or when this long has passed since the last one
+  double bootstrap_baseline = 0.1; // metres: keyframe spacing while the map has no points yet
+  int min_inliers = 20;            // point inliers needed to call a frame tracked without markers
+  int match_threshold = 75;        // Hamming distance of a projection match
+  int triangulation_threshold = 55;
+  int triangulation_neighbours = 10;
+  double min_parallax_deg = 1.0;
+  LocalBaOptions ba;
+  void Check() const;  // throws InputError
+};
+
+struct FrameResult {
+  int index = -1;
+  double stamp = 0.0;
+  TrackState state = TrackState::kNotInitialised;
+  bool keyframe = false;
+  Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
+  int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
+  Pose3 T_c_ref = Pose3::Identity();
+  int keypoints = 0, markers_detected = 0, markers_used = 0, matches = 0, inliers = 0;
+  double t_track_s = 0.0, t_mapping_s = 0.0;
+  LocalBaStats ba;
+};
+
+class System {
+ public:
+  System(const CameraCalibration& calibration, const SlamOptions& options);
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  // Processes one frame's features (from Frontend); frames must come in order.
+  const FrameResult& Track(int index, double stamp, FrameFeatures features);
+
+  const Map& map() const;
+  const std::vector<FrameResult>& results() const;
+  const SlamOptions& options() const;
+  // T_w_c of a tracked frame, re-expressed through its reference keyframe's current pose.
+  Pose3 FramePose(const FrameResult& r) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mhslam::slam
