@@ -24,6 +24,8 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--dictionary", a->dictionary, "ArUco dictionary (default: rooms.yaml's, else DICT_APRILTAG_36h11)");
   cmd->add_option("--marker-size", a->marker_size, "marker side, metres (default: rooms.yaml's, else 0.17)");
   cmd->add_option("--features", a->features, "ORB features per frame (default 2000)");
+  cmd->add_flag("--no-markers", [a](int64_t) { a->options.use_markers = false; },
+               "keypoints only: ignore the markers (two-view start, arbitrary scale)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {
     a->options.mode = slam::ParseSlamMode(a->mode);

@@ -14,3 +14,6 @@ target_compile_definitions(planes_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOU
 add_executable(frontend_bench frontend_bench.cpp)
 target_link_libraries(frontend_bench PRIVATE mhslam_slam mhslam_synth opencv_imgproc benchmark::benchmark mhslam_warnings)
 target_compile_definitions(frontend_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(slam_bench slam_bench.cpp)
+target_link_libraries(slam_bench PRIVATE mhslam_slam benchmark::benchmark mhslam_warnings)

@@ -52,8 +52,9 @@ void RemoveKeypointsOnMarkers(const std::vector<MarkerObservation>& markers, Orb
 
 }  // namespace
 
-Frontend::Frontend(const CameraCalibration& calibration, const OrbOptions& orb, const MarkerDetectorOptions& markers)
-    : calibration_(calibration), orb_(orb), markers_(markers, calibration) {
+Frontend::Frontend(const CameraCalibration& calibration, const OrbOptions& orb, const MarkerDetectorOptions& markers,
+                   bool detect_markers)
+    : calibration_(calibration), orb_(orb), markers_(markers, calibration), detect_markers_(detect_markers) {
   K_ = (cv::Mat_<double>(3, 3) << calibration.fx, 0, calibration.cx, 0, calibration.fy, calibration.cy, 0, 0, 1);
   D_ = cv::Mat(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) D_.at<double>(0, i) = calibration.distortion[static_cast<size_t>(i)];
@@ -70,7 +71,7 @@ FrameFeatures Frontend::Process(const cv::Mat& grey, FrontendTimes* times) const
   OrbFeatures orb = orb_.Extract(grey);
   const auto t1 = Clock::now();
   FrameFeatures f;
-  f.markers = markers_.Detect(grey);
+  if (detect_markers_) f.markers = markers_.Detect(grey);
   const auto t2 = Clock::now();
   RemoveKeypointsOnMarkers(f.markers, &orb);
   const size_t n = orb.keypoints.size();

@@ -16,7 +16,9 @@ struct FrontendTimes {
 
 class Frontend {
  public:
-  Frontend(const CameraCalibration& calibration, const OrbOptions& orb, const MarkerDetectorOptions& markers);
+  // `detect_markers` false: keypoints only (the markers-off ablation).
+  Frontend(const CameraCalibration& calibration, const OrbOptions& orb, const MarkerDetectorOptions& markers,
+           bool detect_markers = true);
   FrameFeatures Process(const cv::Mat& grey, FrontendTimes* times = nullptr) const;
 
  private:
@@ -24,6 +26,7 @@ class Frontend {
   OrbExtractor orb_;
   MarkerDetector markers_;
   cv::Mat K_, D_;
+  bool detect_markers_;
 };
 
 }  // namespace mhslam::slam

@@ -174,6 +174,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   j["source"] = source.name();
   j["mode"] = SlamModeName(opt.mode);
   j["complete"] = complete;
+  j["markers_used"] = opt.use_markers;
   j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
                  {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
                  {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers},
@@ -188,6 +189,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"stamp", r.stamp},
                       {"state", TrackStateName(r.state)},
                       {"keyframe", r.keyframe},
+                      {"relocalised", r.relocalised},
                       {"keypoints", r.keypoints},
                       {"markers", r.markers_detected},
                       {"markers_used", r.markers_used},
@@ -247,7 +249,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
   calib.Check(source->name());
   std::filesystem::create_directories(options.out_dir);
 
-  Frontend frontend(calib, options.slam.orb, options.slam.markers);
+  Frontend frontend(calib, options.slam.orb, options.slam.markers, options.use_markers);
   System system(calib, options.slam);
   const size_t total = options.max_frames ? std::min(options.max_frames, source->size()) : source->size();
   Progress progress("run", total, options.quiet);

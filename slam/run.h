@@ -43,6 +43,7 @@ struct RunOptions {
   SlamMode mode = SlamMode::kBaseline;
   SlamOptions slam;
   size_t max_frames = 0;  // 0: all
+  bool use_markers = true;  // false: keypoints only (monocular ORB SLAM, arbitrary scale)
   bool quiet = false;
 };
 

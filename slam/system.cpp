@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include <opencv2/calib3d.hpp>
+
 #include "core/error.h"
 #include "slam/se3.h"
 
@@ -12,6 +14,37 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// The best and second-best descriptor distances seen, for the ratio test.
+struct BestTwo {
+  int best = 256, second = 256, index = -1;
+  void Add(int d, int i) {
+    if (d < best) {
+      second = best;
+      best = d;
+      index = i;
+    } else if (d < second) {
+      second = d;
+    }
+  }
+  bool Passes(int threshold, double ratio) const { return index >= 0 && best <= threshold && best <= ratio * second; }
+};
+
+// Linear (DLT) triangulation of bearings b1, b2 (z = 1) seen by cameras T1, T2 (T_c_w).
+bool TriangulateDlt(const Pose3& T1, const Eigen::Vector3d& b1, const Pose3& T2, const Eigen::Vector3d& b2,
+                    Eigen::Vector3d* X) {
+  const Eigen::Matrix<double, 3, 4> P1 = T1.matrix().topRows<3>(), P2 = T2.matrix().topRows<3>();
+  Eigen::Matrix4d A;
+  A.row(0) = b1.x() * P1.row(2) - P1.row(0);
+  A.row(1) = b1.y() * P1.row(2) - P1.row(1);
+  A.row(2) = b2.x() * P2.row(2) - P2.row(0);
+  A.row(3) = b2.y() * P2.row(2) - P2.row(1);
+  const Eigen::JacobiSVD<Eigen::Matrix4d> svd(A, Eigen::ComputeFullV);
+  const Eigen::Vector4d h = svd.matrixV().col(3);
+  if (std::abs(h(3)) < 1e-12) return false;
+  *X = h.head<3>() / h(3);
+  return (T1 * *X).z() > 0 && (T2 * *X).z() > 0;
+}
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -56,6 +89,15 @@ struct System::Impl {
   std::vector<int> recent_points;
   std::vector<int> local_kfs, local_points;
   std::vector<int> point_tag;      // per map point: frame index it was last put in a list
+  struct InitReference {
+    int index;
+    double stamp;
+    FrameFeatures features;
+  };
+  std::optional<InitReference> init_ref;  // two-view initialisation's first view
+  bool metric = true;                     // false after a two-view start until a marker fixes the scale
+  int resets = 0;
+  std::optional<double> first_marker_stamp;  // first marker seen while initialising (since the last reset)
   int tag = 0;
 
   Impl(const CameraCalibration& c, const SlamOptions& o)
@@ -267,6 +309,72 @@ struct System::Impl {
     return inliers;
   }
 
+  // Relocalisation from keypoints: the map points of the keyframes nearest the last
+  // known position, matched by descriptor (ratio test), then PnP RANSAC and a
+  // refinement. Returns the pose and the inlying points.
+  bool Relocalise(const FrameFeatures& f, Pose3* T_out, std::vector<int>* seeds) {
+    const Eigen::Vector3d last_pos = last_T_c_w.inverse().translation();
+    std::vector<std::pair<double, int>> cands;
+    for (int k = 0; k < map.num_keyframes(); ++k) {
+      if (!map.keyframe(k).bad) cands.emplace_back((map.keyframe(k).Centre() - last_pos).norm(), k);
+    }
+    std::sort(cands.begin(), cands.end());
+    if (static_cast<int>(cands.size()) > opt.relocalisation_candidates) cands.resize(static_cast<size_t>(opt.relocalisation_candidates));
+    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    int best_inliers = 0;
+    for (const auto& [dist, k] : cands) {
+      std::vector<cv::Point3f> obj;
+      std::vector<cv::Point2f> img;
+      std::vector<int> pid, kp;
+      std::vector<int> taken(f.size(), 0);
+      for (int p : map.keyframe(k).point_of) {
+        if (p < 0 || map.point(p).bad) continue;
+        const MapPoint& mp = map.point(p);
+        BestTwo b;
+        for (size_t i = 0; i < f.size(); ++i) b.Add(HammingDistance(mp.descriptor, f.descriptors[i]), static_cast<int>(i));
+        if (!b.Passes(50, 0.8) || taken[static_cast<size_t>(b.index)]) continue;
+        const int best_i = b.index;
+        taken[static_cast<size_t>(best_i)] = 1;
+        obj.emplace_back(static_cast<float>(mp.position.x()), static_cast<float>(mp.position.y()),
+                         static_cast<float>(mp.position.z()));
+        img.emplace_back(static_cast<float>(f.points[static_cast<size_t>(best_i)].x()),
+                         static_cast<float>(f.points[static_cast<size_t>(best_i)].y()));
+        pid.push_back(p);
+        kp.push_back(best_i);
+      }
+      if (static_cast<int>(obj.size()) < opt.min_inliers) continue;
+      cv::Mat rvec, tvec;
+      std::vector<int> inl;
+      cv::setRNGSeed(static_cast<int>(results.size()));  // repeatable RANSAC
+      if (!cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, false, 200, 4.0f, 0.99, inl, cv::SOLVEPNP_EPNP) ||
+          static_cast<int>(inl.size()) < opt.min_inliers) {
+        continue;
+      }
+      cv::Matx33d R;
+      cv::Rodrigues(rvec, R);
+      Pose3 T = Pose3::Identity();
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) T.linear()(a, b) = R(a, b);
+        T.translation()[a] = tvec.at<double>(a);
+      }
+      std::vector<PoseObservation> obs;
+      for (int i : inl) {
+        obs.push_back({map.point(pid[static_cast<size_t>(i)]).position, f.points[static_cast<size_t>(kp[static_cast<size_t>(i)])],
+                       pyramid.inv_sigma2[static_cast<size_t>(f.octave[static_cast<size_t>(kp[static_cast<size_t>(i)])])], 1.0, false});
+      }
+      const int n = OptimizePose(cam, &obs, &T);
+      if (n > best_inliers && n >= opt.min_inliers) {
+        best_inliers = n;
+        *T_out = T;
+        seeds->clear();
+        for (size_t j = 0; j < obs.size(); ++j) {
+          if (!obs[j].outlier) seeds->push_back(pid[static_cast<size_t>(inl[j])]);
+        }
+      }
+    }
+    return best_inliers > 0;
+  }
+
   bool TrackFrame(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, Pose3* T_out,
                   std::vector<int>* matches, FrameResult* r) {
     const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
@@ -283,13 +391,20 @@ struct System::Impl {
       if (OptimizePose(cam, &mobs, &T_markers) >= 4) guess = T_markers;
     }
 
-    UpdateLocalMap(last_matches, f);
+    std::vector<int> seeds0 = last_matches;
+    bool relocalised = false;
+    if (!continuous && !use_markers) {
+      if (!Relocalise(f, &guess, &seeds0)) return false;
+      relocalised = true;
+      r->relocalised = true;
+    }
+    UpdateLocalMap(seeds0, f);
     const size_t n = f.size();
     int markers_used = 0, inliers = 0;
     Pose3 T = guess;
     // Stage 1: a wide search around the prediction; then wider, then from the reference keyframe.
-    const double radii[3] = {velocity ? 15.0 : 30.0, 50.0, 50.0};
-    for (int attempt = 0; attempt < 3; ++attempt) {
+    const double radii[3] = {relocalised ? 10.0 : (velocity ? 15.0 : 30.0), 50.0, 50.0};
+    for (int attempt = 0; attempt < (relocalised ? 1 : 3); ++attempt) {
       if (attempt == 2) {
         if (ref_kf < 0) break;
         guess = map.keyframe(ref_kf).T_c_w;
@@ -324,6 +439,14 @@ struct System::Impl {
     r->markers_used = markers_used;
     *T_out = T;
     const int needed = continuous ? opt.min_inliers : 2 * opt.min_inliers;
+    if (continuous && inliers < needed && markers_used > 0) {
+      // Held by markers alone: a pose far from the motion model is a flipped solution.
+      const Pose3 d = T * pred.inverse();
+      if (d.translation().norm() > 2.0 * opt.max_marker_jump_m ||
+          RotationAngle(d.linear()) > 2.0 * opt.max_marker_jump_deg * M_PI / 180.0) {
+        return false;
+      }
+    }
     return inliers >= needed || markers_used > 0;
   }
 
@@ -335,12 +458,186 @@ struct System::Impl {
       if (m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_min_marker_side_px) continue;
       if (best < 0 || m.side_px > f.markers[static_cast<size_t>(best)].side_px) best = static_cast<int>(j);
     }
-    if (best < 0) return false;
+    if (best < 0) {
+      // Markers give metric scale at once: wait a while for one before starting from two views.
+      // (Only when markers are about: without any, two views at once.)
+      if (!f.markers.empty() && !first_marker_stamp) first_marker_stamp = stamp;
+      const bool waited = !first_marker_stamp || stamp - *first_marker_stamp >= opt.two_view_delay_s;
+      return opt.two_view_init && waited && InitialiseTwoView(f, index, stamp, r);
+    }
     CreateKeyFrame(f, index, stamp, Pose3::Identity(), std::vector<int>(f.size(), -1));
     r->keyframe = true;
     last_T_c_w = Pose3::Identity();
     velocity.reset();
     return true;
+  }
+
+  // Two-view initialisation (no unambiguous marker yet): keypoints of a reference frame
+  // matched to the current one, a homography and an essential matrix by RANSAC, the
+  // model chosen by inlier share (ORB-SLAM's RH > 0.45 rule), the motion hypothesis
+  // that puts most triangulated points in front of both cameras with enough parallax.
+  // The scale is arbitrary (median depth 1) until a marker is mapped (FixScale).
+  bool InitialiseTwoView(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
+    if (f.size() < 100) return false;
+    if (!init_ref || index - init_ref->index > opt.two_view_max_gap_frames) {
+      init_ref = InitReference{index, stamp, f};
+      return false;
+    }
+    const FrameFeatures& f1 = init_ref->features;
+    const FeatureGrid grid(f.points, calib.image_width, calib.image_height);
+    std::vector<int> match_of2(f.size(), -1), dist_of2(f.size(), 256);
+    std::vector<int> cand;
+    for (size_t i = 0; i < f1.size(); ++i) {
+      grid.Query(f.points, f1.points[i].x(), f1.points[i].y(), 100.0, &cand);
+      BestTwo b;
+      for (int j : cand) {
+        if (std::abs(f.octave[static_cast<size_t>(j)] - f1.octave[i]) > 1) continue;
+        b.Add(HammingDistance(f1.descriptors[i], f.descriptors[static_cast<size_t>(j)]), j);
+      }
+      if (!b.Passes(50, 0.9)) continue;
+      if (b.best < dist_of2[static_cast<size_t>(b.index)]) {
+        dist_of2[static_cast<size_t>(b.index)] = b.best;
+        match_of2[static_cast<size_t>(b.index)] = static_cast<int>(i);
+      }
+    }
+    std::vector<cv::Point2f> p1, p2;
+    std::vector<std::pair<int, int>> pairs;
+    for (size_t j = 0; j < match_of2.size(); ++j) {
+      if (match_of2[j] < 0) continue;
+      const auto& a = f1.points[static_cast<size_t>(match_of2[j])];
+      const auto& b = f.points[j];
+      p1.emplace_back(static_cast<float>(a.x()), static_cast<float>(a.y()));
+      p2.emplace_back(static_cast<float>(b.x()), static_cast<float>(b.y()));
+      pairs.emplace_back(match_of2[j], static_cast<int>(j));
+    }
+    if (pairs.size() < 100) {
+      if (pairs.size() < 50) init_ref = InitReference{index, stamp, f};  // the view changed too much
+      return false;
+    }
+    const cv::Mat K = (cv::Mat_<double>(3, 3) << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    cv::Mat inl_e, inl_h;
+    const cv::Mat E = cv::findEssentialMat(p1, p2, K, cv::RANSAC, 0.999, 1.0, inl_e);
+    const cv::Mat H = cv::findHomography(p1, p2, cv::RANSAC, 2.0, inl_h);
+    if (E.empty() || E.rows != 3 || H.empty()) return false;
+    const int ne = cv::countNonZero(inl_e), nh = cv::countNonZero(inl_h);
+    const bool use_h = static_cast<double>(nh) / std::max(1, nh + ne) > 0.45;
+    std::vector<Pose3> hyps;
+    auto to_pose = [](const cv::Mat& R, const cv::Mat& t) {
+      Pose3 T = Pose3::Identity();
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) T.linear()(a, b) = R.at<double>(a, b);
+        T.translation()[a] = t.at<double>(a);
+      }
+      return T;
+    };
+    const cv::Mat& inl = use_h ? inl_h : inl_e;
+    if (use_h) {
+      std::vector<cv::Mat> Rs, ts, ns;
+      cv::decomposeHomographyMat(H, K, Rs, ts, ns);
+      for (size_t k = 0; k < Rs.size(); ++k) {
+        if (cv::norm(ts[k]) > 1e-9) hyps.push_back(to_pose(Rs[k], ts[k] / cv::norm(ts[k])));
+      }
+    } else {
+      cv::Mat R, t, mask = inl_e.clone();
+      cv::recoverPose(E, p1, p2, K, R, t, mask);
+      hyps.push_back(to_pose(R, t));
+    }
+    // Score each hypothesis by the points it triangulates well.
+    KeyFrame a, b;
+    a.features = f1;
+    b.features = f;
+    int best_good = 0, second_good = 0;
+    std::vector<std::pair<int, Eigen::Vector3d>> best_points;
+    Pose3 best_T;
+    for (const Pose3& T21 : hyps) {
+      a.T_c_w = Pose3::Identity();
+      b.T_c_w = T21;
+      std::vector<std::pair<int, Eigen::Vector3d>> good;
+      std::vector<double> parallax;
+      for (size_t k = 0; k < pairs.size(); ++k) {
+        if (!inl.at<uchar>(static_cast<int>(k))) continue;
+        Eigen::Vector3d X;
+        if (!Triangulate(a, pairs[k].first, b, pairs[k].second, &X)) continue;
+        good.emplace_back(static_cast<int>(k), X);
+        const Eigen::Vector3d r1 = X.normalized(), r2 = (X - b.Centre()).normalized();
+        parallax.push_back(std::acos(std::clamp(r1.dot(r2), -1.0, 1.0)));
+      }
+      const int n = static_cast<int>(good.size());
+      if (n > best_good) {
+        second_good = best_good;
+        best_good = n;
+        best_points = good;
+        best_T = T21;
+        if (Median(parallax) < opt.min_parallax_deg * M_PI / 180.0) best_good = -1;  // too little parallax
+      } else if (n > second_good) {
+        second_good = n;
+      }
+    }
+    if (best_good < 50 || second_good > 0.7 * best_good) return false;
+    // Scale: median depth 1.
+    std::vector<double> depths;
+    for (const auto& [k, X] : best_points) depths.push_back(X.z());
+    const double scale = 1.0 / Median(depths);
+    best_T.translation() *= scale;
+    metric = false;
+    CreateKeyFrame(f1, init_ref->index, init_ref->stamp, Pose3::Identity(), std::vector<int>(f1.size(), -1));
+    const int kf0 = last_kf;
+    CreateKeyFrame(f, index, stamp, best_T, std::vector<int>(f.size(), -1));
+    const int kf1 = last_kf;
+    for (const auto& [k, X] : best_points) {
+      MapPoint& mp = map.AddPoint(X * scale);
+      mp.first_keyframe = kf1;
+      map.AddObservation(mp.id, kf0, pairs[static_cast<size_t>(k)].first);
+      map.AddObservation(mp.id, kf1, pairs[static_cast<size_t>(k)].second);
+      map.UpdatePoint(mp.id, pyramid);
+    }
+    map.UpdateCovisibility(kf0);
+    r->keyframe = true;
+    last_T_c_w = best_T;
+    velocity.reset();
+    init_ref.reset();
+    return true;
+  }
+
+  // A map started from two views has an arbitrary scale: the first marker seen from two
+  // keyframes with parallax fixes it (its corners triangulated against its known size).
+  void FixScale(const MapMarker& mm) {
+    if (mm.observations.size() < 2) return;
+    const auto& o1 = mm.observations.front();
+    const auto& o2 = mm.observations.back();
+    const KeyFrame& k1 = map.keyframe(o1.keyframe);
+    const KeyFrame& k2 = map.keyframe(o2.keyframe);
+    const auto& m1 = k1.features.markers[static_cast<size_t>(o1.index)];
+    const auto& m2 = k2.features.markers[static_cast<size_t>(o2.index)];
+    std::array<Eigen::Vector3d, 4> X;
+    for (size_t c = 0; c < 4; ++c) {
+      const Eigen::Vector3d b1 = cam.Bearing(m1.corners_undistorted[c]), b2 = cam.Bearing(m2.corners_undistorted[c]);
+      const Eigen::Vector3d r1 = k1.T_c_w.linear().transpose() * b1, r2 = k2.T_c_w.linear().transpose() * b2;
+      if (r1.normalized().dot(r2.normalized()) > std::cos(5.0 * M_PI / 180.0)) return;  // not enough parallax yet
+      if (!TriangulateDlt(k1.T_c_w, b1, k2.T_c_w, b2, &X[c])) return;
+    }
+    double side = 0.0;
+    for (size_t c = 0; c < 4; ++c) side += 0.25 * (X[c] - X[(c + 1) % 4]).norm();
+    const double s = mm.size / side;
+    if (!std::isfinite(s) || s <= 0.0) return;
+    RescaleMap(s);
+    metric = true;
+  }
+
+  void RescaleMap(double s) {
+    for (int k = 0; k < map.num_keyframes(); ++k) map.keyframe(k).T_c_w.translation() *= s;
+    for (int p = 0; p < map.num_points(); ++p) {
+      MapPoint& mp = map.point(p);
+      mp.position *= s;
+      mp.min_distance *= s;
+      mp.max_distance *= s;
+    }
+    last_T_c_w.translation() *= s;
+    if (velocity) velocity->translation() *= s;
+    for (FrameResult& fr : results) {
+      fr.T_w_c.translation() *= s;
+      fr.T_c_ref.translation() *= s;
+    }
   }
 
   // ------------------------------------------------------------ keyframes
@@ -351,7 +648,7 @@ struct System::Impl {
     const int ref_tracked = ref.TrackedPoints(map, map.num_keyframes() <= 2 ? 2 : 3);
     if (ref_tracked < 50) {
       const double baseline = (T.inverse().translation() - map.keyframe(last_kf).Centre()).norm();
-      if (baseline >= opt.bootstrap_baseline) return true;
+      if (baseline >= opt.bootstrap_baseline || index - last_kf_index >= 5) return true;
     } else if (inliers < opt.keyframe_ratio * ref_tracked && inliers > 15) {
       return true;
     }
@@ -365,6 +662,8 @@ struct System::Impl {
   }
 
   void TryInitMarker(MapMarker* mm) {
+    if (!metric) FixScale(*mm);
+    if (!metric) return;
     // One unambiguous view is enough: take the largest.
     int best = -1;
     double best_side = 0.0;
@@ -451,16 +750,7 @@ struct System::Impl {
     const Eigen::Vector3d r1 = k1.T_c_w.linear().transpose() * b1, r2 = k2.T_c_w.linear().transpose() * b2;
     const double cos_par = r1.dot(r2) / (r1.norm() * r2.norm());
     if (cos_par > std::cos(opt.min_parallax_deg * M_PI / 180.0) || cos_par < 0) return false;
-    Eigen::Matrix4d A;
-    const Eigen::Matrix<double, 3, 4> P1 = k1.T_c_w.matrix().topRows<3>(), P2 = k2.T_c_w.matrix().topRows<3>();
-    A.row(0) = b1.x() * P1.row(2) - P1.row(0);
-    A.row(1) = b1.y() * P1.row(2) - P1.row(1);
-    A.row(2) = b2.x() * P2.row(2) - P2.row(0);
-    A.row(3) = b2.y() * P2.row(2) - P2.row(1);
-    const Eigen::JacobiSVD<Eigen::Matrix4d> svd(A, Eigen::ComputeFullV);
-    const Eigen::Vector4d h = svd.matrixV().col(3);
-    if (std::abs(h(3)) < 1e-12) return false;
-    *X = h.head<3>() / h(3);
+    if (!TriangulateDlt(k1.T_c_w, b1, k2.T_c_w, b2, X)) return false;
     for (const auto* kp : {&k1, &k2}) {
       const int i = kp == &k1 ? i1 : i2;
       const Eigen::Vector3d pc = kp->T_c_w * *X;
@@ -508,25 +798,18 @@ struct System::Impl {
         if (ln < 1e-12) continue;
         const Eigen::Vector3d ll = l / ln;
         const Descriptor& d1 = k1.features.descriptors[i];
-        int best = 256, best2 = 256, best_j = -1;
+        BestTwo b;
         for (int j : un2) {
           const auto& x2 = k2.features.points[static_cast<size_t>(j)];
           const double e = ll.x() * x2.x() + ll.y() * x2.y() + ll.z();
           const int oct = k2.features.octave[static_cast<size_t>(j)];
           if (e * e > 3.84 * pyramid.sigma2[static_cast<size_t>(oct)]) continue;
-          const int d = HammingDistance(d1, k2.features.descriptors[static_cast<size_t>(j)]);
-          if (d < best) {
-            best2 = best;
-            best = d;
-            best_j = j;
-          } else if (d < best2) {
-            best2 = d;
-          }
+          b.Add(HammingDistance(d1, k2.features.descriptors[static_cast<size_t>(j)]), j);
         }
-        if (best_j < 0 || best > opt.triangulation_threshold || best > 0.75 * best2) continue;
-        if (best < dist_of2[static_cast<size_t>(best_j)]) {
-          dist_of2[static_cast<size_t>(best_j)] = best;
-          match_of2[static_cast<size_t>(best_j)] = static_cast<int>(i);
+        if (!b.Passes(opt.triangulation_threshold, 0.75)) continue;
+        if (b.best < dist_of2[static_cast<size_t>(b.index)]) {
+          dist_of2[static_cast<size_t>(b.index)] = b.best;
+          match_of2[static_cast<size_t>(b.index)] = static_cast<int>(i);
         }
       }
       for (size_t j = 0; j < match_of2.size(); ++j) {
@@ -641,6 +924,27 @@ struct System::Impl {
     last_kf_index = index;
   }
 
+  // Drops the map; the frames tracked in it are reported lost (their world is gone).
+  void Reset() {
+    map = Map();
+    state = TrackState::kNotInitialised;
+    velocity.reset();
+    last_matches.clear();
+    recent_points.clear();
+    local_kfs.clear();
+    local_points.clear();
+    point_tag.clear();
+    init_ref.reset();
+    first_marker_stamp.reset();
+    metric = true;
+    ref_kf = last_kf = last_kf_index = -1;
+    ++resets;
+    for (FrameResult& fr : results) {
+      if (fr.state == TrackState::kTracking) fr.state = TrackState::kLost;
+      fr.reference_keyframe = -1;
+    }
+  }
+
   void LocalMapping(int kf_id, FrameResult* r) {
     map.UpdateCovisibility(kf_id);
     CullRecentPoints(kf_id);
@@ -689,7 +993,12 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       r.t_mapping_s = Seconds(t1, Clock::now());
       r.state = TrackState::kTracking;
       r.reference_keyframe = s.last_kf;
-      r.T_w_c = Pose3::Identity();
+      r.T_w_c = s.map.keyframe(s.last_kf).T_c_w.inverse();
+      s.last_T_c_w = s.map.keyframe(s.last_kf).T_c_w;
+      s.last_matches.clear();
+      for (int p : s.map.keyframe(s.last_kf).point_of) {
+        if (p >= 0) s.last_matches.push_back(p);
+      }
     }
     r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
     s.results.push_back(r);
@@ -706,6 +1015,8 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     s.state = TrackState::kLost;
     s.velocity.reset();
     r.state = TrackState::kLost;
+    // Lost right after initialisation: the map is too small to relocalise in; start over.
+    if (s.map.num_keyframes() <= s.opt.reset_max_keyframes) s.Reset();
     s.results.push_back(r);
     return s.results.back();
   }

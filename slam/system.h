@@ -25,6 +25,10 @@ struct SlamOptions {
   OrbOptions orb;
   MarkerDetectorOptions markers;
   double init_min_marker_side_px = 30.0;  // an initialising marker must be at least this big
+  int reset_max_keyframes = 3;       // lost with a map this small: start over
+  bool two_view_init = true;          // without an unambiguous marker, start from two views ...
+  double two_view_delay_s = 3.0;      // ... once this long has passed without one
+  int two_view_max_gap_frames = 30;   // the two views at most this many frames apart
   double max_marker_jump_m = 0.25;   // while tracking, a marker pose this far from the
   double max_marker_jump_deg = 15.0; // motion model's prediction is not believed
   double keyframe_ratio = 0.6;     // keyframe when inliers < ratio x the reference keyframe's tracked points
@@ -34,6 +38,7 @@ struct SlamOptions {
   int match_threshold = 75;        // Hamming distance of a projection match
   int triangulation_threshold = 55;
   int triangulation_neighbours = 10;
+  int relocalisation_candidates = 12;  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
   LocalBaOptions ba;
   void Check() const;  // throws InputError
@@ -44,6 +49,7 @@ struct FrameResult {
   double stamp = 0.0;
   TrackState state = TrackState::kNotInitialised;
   bool keyframe = false;
+  bool relocalised = false;         // tracking resumed here from keypoints
   Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
   int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
   Pose3 T_c_ref = Pose3::Identity();

@@ -195,6 +195,68 @@ TEST_F(SlamRun, TracksInMetricScaleAndIsRepeatable) {
   }
 }
 
+// The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds.
+std::string Corridor(double end_s = 0.0) {
+  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
+  const std::string text = ReadFile(scene_path);
+  synth::RenderSequenceOptions o;
+  o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_1spp" + (end_s > 0 ? "_cut" : "");
+  o.spp = 1;
+  if (end_s > 0) o.end_s = end_s;
+  o.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
+  return o.out_dir;
+}
+
+struct CutResult {
+  RunSummary summary;
+  eval::AteResult se3, sim3;
+  double path = 0.0;
+};
+
+CutResult RunCut(const std::string& seq, const std::string& out, bool markers) {
+  RunOptions o;
+  o.out_dir = out;
+  o.quiet = true;
+  o.use_markers = markers;
+  auto source = OpenSequenceFolder(seq);
+  CutResult r;
+  r.summary = RunSlam(source.get(), o);
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
+  const Trajectory est = ReadTrajectory(out + "/trajectory.txt");
+  eval::AteOptions ao;
+  r.se3 = eval::ComputeAte(gt, est, ao);
+  ao.alignment = eval::AlignmentMode::kSim3;
+  r.sim3 = eval::ComputeAte(gt, est, ao);
+  r.path = gt.PathLength();
+  return r;
+}
+
+// The whole corridor walk (47 s, 17.8 m, blank walls in the turns: tracking is lost
+// there and resumes from markers or keypoints).
+TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
+  const std::string seq = Corridor();
+  const CutResult r = RunCut(seq, tmp_->File("corridor"), true);
+  RecordProperty("tracked_ratio", std::to_string(r.summary.TrackedRatio()));
+  RecordProperty("ate_se3_rmse", std::to_string(r.se3.stats.rmse));
+  EXPECT_GE(r.summary.TrackedRatio(), 0.8);
+  EXPECT_LE(r.se3.stats.rmse, 0.01 * r.path) << "path " << r.path;
+  EXPECT_NEAR(r.sim3.alignment.scale, 1.0, 0.05);
+}
+
+// Keypoints only, on the first 4 s (walking down the corridor): a two-view start.
+TEST_F(SlamRun, CorridorKeypointsOnlyTracksUpToScale) {
+  const std::string seq = Corridor(4.0);
+  const CutResult r = RunCut(seq, tmp_->File("corridor_kp"), false);
+  RecordProperty("tracked_ratio", std::to_string(r.summary.TrackedRatio()));
+  RecordProperty("ate_sim3_rmse", std::to_string(r.sim3.stats.rmse));
+  EXPECT_EQ(r.summary.markers, 0u);
+  EXPECT_GE(r.summary.TrackedRatio(), 0.6);
+  // A sanity bound (forward motion down a corridor is monocular SLAM's weakest case;
+  // measured 0.12 m on the 2.0 m walk): a wrong two-view hypothesis is far above it.
+  EXPECT_LE(r.sim3.stats.rmse, 0.1 * r.path) << "path " << r.path;
+}
+
 TEST_F(SlamRun, OfflineRunsAreBitIdentical) {
   const std::string a = tmp_->File("a"), b = tmp_->File("b");
   Run(a, 200);

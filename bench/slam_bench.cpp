@@ -1,0 +1,100 @@
+// SLAM back-end kernels: the Gauss-Newton pose refinement of tracking and the Ceres
+// local bundle adjustment, on synthetic maps of realistic size. Whole-run throughput
+// (frames/s, per-stage medians and 95th percentiles) is what `mhslam run` writes into
+// stats.json ("totals", "timing"); scripts/slam_bench.sh prints it for the small scenes.
+#include <random>
+
+#include <benchmark/benchmark.h>
+
+#include "slam/map.h"
+#include "slam/optimizer.h"
+#include "slam/se3.h"
+
+namespace {
+
+using namespace mhslam;
+using namespace mhslam::slam;
+
+const CameraCalibration kCalib;
+
+void BM_OptimizePose(benchmark::State& state) {
+  const PinholeCamera cam(kCalib);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<PoseObservation> obs;
+  for (int i = 0; i < state.range(0); ++i) {
+    const Eigen::Vector3d p(2.0 * u(rng), 1.5 * u(rng), 4.0 + 2.0 * u(rng));
+    obs.push_back({p, cam.Project(p) + Eigen::Vector2d(0.5 * u(rng), 0.5 * u(rng)), 1.0, 1.0, i % 10 == 0});
+  }
+  int inliers = 0;
+  for (auto _ : state) {
+    auto o = obs;
+    Pose3 T = ExpSE3((Vector6d() << 0.05, 0.02, -0.03, 0.01, 0.02, -0.01).finished());
+    inliers = OptimizePose(cam, &o, &T);
+  }
+  state.counters["inliers"] = inliers;
+}
+BENCHMARK(BM_OptimizePose)->Arg(300)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+// A corridor-like map: keyframes 0.15 m apart looking along z at points 2-8 m away.
+struct SyntheticMap {
+  Map map;
+  ScalePyramid pyramid{8, 1.2};
+  PinholeCamera cam{kCalib};
+  SyntheticMap(int keyframes, int points) {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::normal_distribution<double> noise(0.0, 0.7);
+    std::vector<Eigen::Vector3d> X;
+    for (int i = 0; i < points; ++i) X.emplace_back(1.5 * u(rng), 0.8 * u(rng), 5.0 + 3.0 * u(rng));
+    for (int k = 0; k < keyframes; ++k) {
+      KeyFrame& kf = map.AddKeyFrame();
+      kf.T_c_w = Pose3::Identity();
+      kf.T_c_w.translation() = Eigen::Vector3d(0.01 * k, 0.0, -0.15 * k);
+      for (int i = 0; i < points; ++i) {
+        const Eigen::Vector3d pc = kf.T_c_w * X[static_cast<size_t>(i)];
+        const Eigen::Vector2d uv = cam.Project(pc);
+        if (pc.z() < 0.5 || !cam.Inside(uv)) continue;
+        kf.features.points.push_back(uv + Eigen::Vector2d(noise(rng), noise(rng)));
+        kf.features.octave.push_back(i % 3);
+        kf.features.angle.push_back(0.f);
+        kf.features.descriptors.push_back({});
+      }
+      kf.point_of.assign(kf.features.points.size(), -1);
+    }
+    for (int i = 0; i < points; ++i) {
+      MapPoint& mp = map.AddPoint(X[static_cast<size_t>(i)] + Eigen::Vector3d(0.02 * u(rng), 0.02 * u(rng), 0.05 * u(rng)));
+      (void)mp;
+    }
+    // Observations: keypoints were pushed in point order, skipping the invisible ones.
+    for (int k = 0; k < keyframes; ++k) {
+      KeyFrame& kf = map.keyframe(k);
+      size_t idx = 0;
+      for (int i = 0; i < points && idx < kf.point_of.size(); ++i) {
+        const Eigen::Vector3d pc = kf.T_c_w * X[static_cast<size_t>(i)];
+        if (pc.z() < 0.5 || !cam.Inside(cam.Project(pc))) continue;
+        map.AddObservation(i, k, static_cast<int>(idx++));
+      }
+    }
+    for (int k = 0; k < keyframes; ++k) map.UpdateCovisibility(k);
+    for (int i = 0; i < points; ++i) map.UpdatePoint(i, pyramid);
+  }
+};
+
+void BM_LocalBundleAdjustment(benchmark::State& state) {
+  const int keyframes = static_cast<int>(state.range(0)), points = static_cast<int>(state.range(1));
+  LocalBaStats stats;
+  for (auto _ : state) {
+    state.PauseTiming();
+    SyntheticMap m(keyframes, points);
+    state.ResumeTiming();
+    stats = LocalBundleAdjustment(&m.map, keyframes - 1, m.cam, m.pyramid);
+  }
+  state.counters["local_kf"] = stats.local_keyframes;
+  state.counters["observations"] = stats.observations;
+}
+BENCHMARK(BM_LocalBundleAdjustment)->Args({12, 1000})->Args({20, 3000})->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
