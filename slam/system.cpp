@@ -184,7 +184,7 @@ struct System::Impl {
   }
 
   // Local keyframes (those sharing the seed points, and their neighbours) and their points.
-  void UpdateLocalMap(const std::vector<int>& seeds, const FrameFeatures& f) {
+  void UpdateLocalMap(const std::vector<int>& seeds, const FrameFeatures& f, const Pose3& T_c_w) {
     std::map<int, int> count;
     for (int p : seeds) {
       if (p < 0 || map.point(p).bad) continue;
@@ -215,6 +215,26 @@ struct System::Impl {
       for (int n : map.keyframe(local_kfs[i]).BestCovisible(10)) {
         if (std::find(local_kfs.begin(), local_kfs.end(), n) == local_kfs.end()) local_kfs.push_back(n);
       }
+    }
+    // Spatial neighbours: keyframes near the pose looking the same way, even when the
+    // covisibility graph does not link them (after a turn or a relocalisation).
+    const Pose3 T_w_c = T_c_w.inverse();
+    const Eigen::Vector3d axis = T_w_c.linear().col(2);
+    std::vector<std::pair<double, int>> near;
+    for (int k = 0; k < map.num_keyframes(); ++k) {
+      const KeyFrame& kf = map.keyframe(k);
+      if (kf.bad) continue;
+      const Pose3 T = kf.T_c_w.inverse();
+      const double d = (T.translation() - T_w_c.translation()).norm();
+      if (d < opt.spatial_neighbour_m && T.linear().col(2).dot(axis) > 0.7) near.emplace_back(d, k);
+    }
+    std::sort(near.begin(), near.end());
+    int added = 0;
+    for (const auto& [d, k] : near) {
+      if (added >= opt.spatial_neighbours) break;
+      if (std::find(local_kfs.begin(), local_kfs.end(), k) != local_kfs.end()) continue;
+      local_kfs.push_back(k);
+      ++added;
     }
     const int t = NextTag();
     local_points.clear();
@@ -398,7 +418,7 @@ struct System::Impl {
       relocalised = true;
       r->relocalised = true;
     }
-    UpdateLocalMap(seeds0, f);
+    UpdateLocalMap(seeds0, f, guess);
     const size_t n = f.size();
     int markers_used = 0, inliers = 0;
     Pose3 T = guess;
@@ -424,7 +444,7 @@ struct System::Impl {
     for (int p : *matches) {
       if (p >= 0) seeds.push_back(p);
     }
-    UpdateLocalMap(seeds, f);
+    UpdateLocalMap(seeds, f, T);
     SearchByProjection(f, grid, local_points, T, 4.0, matches, true);
     inliers = Refine(f, matches, &T, &markers_used);
     int matched = 0;
@@ -439,8 +459,10 @@ struct System::Impl {
     r->markers_used = markers_used;
     *T_out = T;
     const int needed = continuous ? opt.min_inliers : 2 * opt.min_inliers;
-    if (continuous && inliers < needed && markers_used > 0) {
-      // Held by markers alone: a pose far from the motion model is a flipped solution.
+    if (continuous && velocity) {
+      // A camera does not jump: a pose far from the motion model is a wrong solution
+      // (a flipped marker, or matches to a drifted part of the map); the frame is
+      // reported lost rather than put into the trajectory.
       const Pose3 d = T * pred.inverse();
       if (d.translation().norm() > 2.0 * opt.max_marker_jump_m ||
           RotationAngle(d.linear()) > 2.0 * opt.max_marker_jump_deg * M_PI / 180.0) {

@@ -38,7 +38,9 @@ struct SlamOptions {
   int match_threshold = 75;        // Hamming distance of a projection match
   int triangulation_threshold = 55;
   int triangulation_neighbours = 10;
-  int relocalisation_candidates = 12;  // keyframes tried, nearest the last known position first
+  int relocalisation_candidates = 12;
+  int spatial_neighbours = 10;         // keyframes added to the local map by position and view
+  double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
   LocalBaOptions ba;
   void Check() const;  // throws InputError
