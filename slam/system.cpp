@@ -97,6 +97,7 @@ struct System::Impl {
   std::optional<InitReference> init_ref;  // two-view initialisation's first view
   bool metric = true;                     // false after a two-view start until a marker fixes the scale
   int resets = 0;
+  double last_tracked_stamp = 0.0;
   std::optional<double> first_marker_stamp;  // first marker seen while initialising (since the last reset)
   int tag = 0;
 
@@ -332,8 +333,11 @@ struct System::Impl {
   // Relocalisation from keypoints: the map points of the keyframes nearest the last
   // known position, matched by descriptor (ratio test), then PnP RANSAC and a
   // refinement. Returns the pose and the inlying points.
-  bool Relocalise(const FrameFeatures& f, Pose3* T_out, std::vector<int>* seeds) {
+  bool Relocalise(const FrameFeatures& f, double stamp, Pose3* T_out, std::vector<int>* seeds) {
     const Eigen::Vector3d last_pos = last_T_c_w.inverse().translation();
+    // The camera cannot have gone farther than this since it was last tracked (keeps
+    // a look-alike place, such as a repeated poster, from capturing the pose).
+    const double reach = opt.max_speed_mps * std::max(0.0, stamp - last_tracked_stamp) + 0.5;
     std::vector<std::pair<double, int>> cands;
     for (int k = 0; k < map.num_keyframes(); ++k) {
       if (!map.keyframe(k).bad) cands.emplace_back((map.keyframe(k).Centre() - last_pos).norm(), k);
@@ -383,6 +387,7 @@ struct System::Impl {
                        pyramid.inv_sigma2[static_cast<size_t>(f.octave[static_cast<size_t>(kp[static_cast<size_t>(i)])])], 1.0, false});
       }
       const int n = OptimizePose(cam, &obs, &T);
+      if (metric && (T.inverse().translation() - last_pos).norm() > reach) continue;
       if (n > best_inliers && n >= opt.min_inliers) {
         best_inliers = n;
         *T_out = T;
@@ -395,7 +400,7 @@ struct System::Impl {
     return best_inliers > 0;
   }
 
-  bool TrackFrame(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, Pose3* T_out,
+  bool TrackFrame(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, double stamp, Pose3* T_out,
                   std::vector<int>* matches, FrameResult* r) {
     const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
     std::vector<PoseObservation> mobs;
@@ -414,7 +419,7 @@ struct System::Impl {
     std::vector<int> seeds0 = last_matches;
     bool relocalised = false;
     if (!continuous && !use_markers) {
-      if (!Relocalise(f, &guess, &seeds0)) return false;
+      if (!Relocalise(f, stamp, &guess, &seeds0)) return false;
       relocalised = true;
       r->relocalised = true;
     }
@@ -1017,6 +1022,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       r.reference_keyframe = s.last_kf;
       r.T_w_c = s.map.keyframe(s.last_kf).T_c_w.inverse();
       s.last_T_c_w = s.map.keyframe(s.last_kf).T_c_w;
+      s.last_tracked_stamp = stamp;
       s.last_matches.clear();
       for (int p : s.map.keyframe(s.last_kf).point_of) {
         if (p >= 0) s.last_matches.push_back(p);
@@ -1030,7 +1036,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   Pose3 T;
   std::vector<int> matches;
   const bool continuous = !s.results.empty() && s.results.back().state == TrackState::kTracking;
-  const bool ok = s.TrackFrame(features, grid, continuous, &T, &matches, &r);
+  const bool ok = s.TrackFrame(features, grid, continuous, stamp, &T, &matches, &r);
   const auto t1 = Clock::now();
   r.t_track_s = Seconds(t0, t1);
   if (!ok) {
@@ -1050,6 +1056,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     s.velocity.reset();
   }
   s.last_T_c_w = T;
+  s.last_tracked_stamp = stamp;
   r.T_w_c = T.inverse();
   if (s.NeedKeyFrame(features, T, r.inliers, stamp, index)) {
     s.CreateKeyFrame(features, index, stamp, T, matches);

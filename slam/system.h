@@ -39,6 +39,7 @@ struct SlamOptions {
   int triangulation_threshold = 55;
   int triangulation_neighbours = 10;
   int relocalisation_candidates = 12;
+  double max_speed_mps = 2.0;          // a relocalised pose is at most this fast from the last tracked one
   int spatial_neighbours = 10;         // keyframes added to the local map by position and view
   double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
