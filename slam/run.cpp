@@ -277,6 +277,12 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
   auto finish = [&](bool complete) {
     summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     summary.fps = summary.seconds > 0 ? static_cast<double>(summary.frames) / summary.seconds : 0.0;
+    // Recounted from the results: a reset turns the frames of the dropped map into lost ones.
+    summary.tracked = summary.lost = 0;
+    for (const FrameResult& r : system.results()) {
+      summary.tracked += r.state == TrackState::kTracking ? 1 : 0;
+      summary.lost += r.state == TrackState::kLost ? 1 : 0;
+    }
     summary.keyframes = static_cast<size_t>(system.map().num_keyframes());
     summary.points = static_cast<size_t>(system.map().CountGoodPoints());
     summary.markers = 0;
@@ -298,10 +304,8 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
         ++index;
         continue;
       }
-      const FrameResult& r = system.Track(index, cur.input.stamp, std::move(cur.features));
+      system.Track(index, cur.input.stamp, std::move(cur.features));
       times.push_back({cur.load_s, cur.times.orb_s, cur.times.markers_s});
-      if (r.state == TrackState::kTracking) ++summary.tracked;
-      if (r.state == TrackState::kLost) ++summary.lost;
       ++index;
       progress.Update(summary.frames);
     }
