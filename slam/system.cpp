@@ -120,8 +120,7 @@ struct System::Impl {
 
   // Marker corners of the mapped markers in view; `point_weight` is the sum of the
   // point observations' inverse variances (for the UcoSLAM marker weighting).
-  void MarkerObservations(const FrameFeatures& f, std::vector<PoseObservation>* obs, std::vector<int>* marker_of,
-                          double point_weight = 0.0) {
+  void MarkerObservations(const FrameFeatures& f, std::vector<PoseObservation>* obs, double point_weight = 0.0) {
     int n = 0;
     for (const auto& m : f.markers) {
       const MapMarker* mm = map.FindMarker(m.id);
@@ -136,7 +135,6 @@ struct System::Impl {
       for (int k = 0; k < 4; ++k) {
         obs->push_back({corners[static_cast<size_t>(k)], f.markers[j].corners_undistorted[static_cast<size_t>(k)],
                         base, weight, false});
-        marker_of->push_back(static_cast<int>(j));
       }
     }
   }
@@ -310,8 +308,7 @@ struct System::Impl {
     const size_t n_points = obs.size();
     double point_weight = 0.0;
     for (const auto& o : obs) point_weight += o.inv_sigma2;
-    std::vector<int> marker_of;
-    MarkerObservations(f, &obs, &marker_of, point_weight);
+    MarkerObservations(f, &obs, point_weight);
     OptimizePose(cam, &obs, T);
     int inliers = 0;
     for (size_t k = 0; k < n_points; ++k) {
@@ -404,8 +401,7 @@ struct System::Impl {
                   std::vector<int>* matches, FrameResult* r) {
     const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
     std::vector<PoseObservation> mobs;
-    std::vector<int> marker_of;
-    MarkerObservations(f, &mobs, &marker_of);
+    MarkerObservations(f, &mobs);
     bool marker_trusted = false;
     const bool have_markers = !mobs.empty();
     Pose3 guess = have_markers ? BestMarkerPose(f, mobs, pred, continuous, &marker_trusted) : pred;
