@@ -4,7 +4,6 @@
 #include <memory>
 
 #include "slam/run.h"
-#include "slam/sequence.h"
 
 namespace mhslam::apps {
 
@@ -32,10 +31,9 @@ void AddRunCommand(CLI::App& app) {
     auto source = slam::OpenSequenceFolder(a->input);
     // Marker dictionary and size: flags, else the room dictionary, else the defaults.
     slam::SlamOptions& so = a->options.slam;
-    const slam::Sequence seq(a->input);
-    if (seq.rooms()) {
-      so.markers.dictionary = seq.rooms()->dictionary;
-      so.markers.marker_size = seq.rooms()->marker_size;
+    if (const auto& rooms = source->rooms()) {
+      so.markers.dictionary = rooms->dictionary;
+      so.markers.marker_size = rooms->marker_size;
     }
     if (!a->dictionary.empty()) so.markers.dictionary = a->dictionary;
     if (a->marker_size != 0.0) so.markers.marker_size = a->marker_size;

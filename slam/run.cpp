@@ -50,6 +50,7 @@ class FolderSource : public FrameSource {
     return true;
   }
   const CameraCalibration& calibration() const override { return seq_.calibration(); }
+  const std::optional<RoomDictionary>& rooms() const override { return seq_.rooms(); }
   std::string name() const override { return seq_.folder(); }
 
  private:

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/calibration.h"
+#include "slam/room_dictionary.h"
 #include "slam/system.h"
 
 namespace mhslam::slam {
@@ -28,6 +29,8 @@ class FrameSource {
   virtual size_t size() const = 0;                // frames announced
   virtual bool Next(InputFrame* frame) = 0;       // false at the end
   virtual const CameraCalibration& calibration() const = 0;
+  // The room dictionary that came with the recording (rooms.yaml), if any.
+  virtual const std::optional<RoomDictionary>& rooms() const = 0;
   virtual std::string name() const = 0;
 };
 

@@ -139,6 +139,14 @@ struct System::Impl {
     }
   }
 
+  // Whether pose T is farther from the prediction than a camera moves in a frame
+  // (max_marker_jump_m / _deg, times `factor`).
+  bool Jumps(const Pose3& T, const Pose3& pred, double factor) const {
+    const Pose3 d = T * pred.inverse();
+    return d.translation().norm() > factor * opt.max_marker_jump_m ||
+           RotationAngle(d.linear()) > factor * opt.max_marker_jump_deg * M_PI / 180.0;
+  }
+
   // Sum of capped marker-corner chi-square errors of a pose.
   double MarkerScore(const std::vector<PoseObservation>& obs, const Pose3& T) const {
     double s = 0.0;
@@ -165,11 +173,7 @@ struct System::Impl {
         const Pose3 T = m.T_c_m[static_cast<size_t>(s)] * mm->T_w_m.inverse();
         if (have_prediction) {
           // A camera does not jump: far from the prediction is the flipped solution.
-          const Pose3 d = T * pred.inverse();
-          if (d.translation().norm() > opt.max_marker_jump_m ||
-              RotationAngle(d.linear()) > opt.max_marker_jump_deg * M_PI / 180.0) {
-            continue;
-          }
+          if (Jumps(T, pred, 1.0)) continue;
         }
         const double score = MarkerScore(mobs, T);
         if (score < best_score) {
@@ -464,11 +468,7 @@ struct System::Impl {
       // A camera does not jump: a pose far from the motion model is a wrong solution
       // (a flipped marker, or matches to a drifted part of the map); the frame is
       // reported lost rather than put into the trajectory.
-      const Pose3 d = T * pred.inverse();
-      if (d.translation().norm() > 2.0 * opt.max_marker_jump_m ||
-          RotationAngle(d.linear()) > 2.0 * opt.max_marker_jump_deg * M_PI / 180.0) {
-        return false;
-      }
+      if (Jumps(T, pred, 2.0)) return false;
     }
     return inliers >= needed || markers_used > 0;
   }
