@@ -69,6 +69,11 @@ void SlamOptions::Check() const {
   if (!(keyframe_ratio > 0.0 && keyframe_ratio < 1.0)) throw InputError("keyframe_ratio must be in (0, 1)");
   if (!(max_keyframe_gap_s > 0.0)) throw InputError("max_keyframe_gap_s must be > 0");
   if (min_inliers < 6) throw InputError("min_inliers must be >= 6");
+  if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
+  if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
+  if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
+    throw InputError("max_track_deviation_m and _deg must be > 0");
+  }
 }
 
 struct System::Impl {
@@ -160,16 +165,34 @@ struct System::Impl {
   // The best of the prediction and the poses each mapped marker's IPPE solutions imply.
   // Without a trusted prediction (after a loss) only unambiguous marker views count,
   // and *trusted is set when one was found.
+  // Whether the camera can have moved from the last tracked pose to T by `stamp`.
+  bool Reachable(const Pose3& T, double stamp) const {
+    const double dt = std::max(0.0, stamp - last_tracked_stamp);
+    const Pose3 d = T * last_T_c_w.inverse();
+    return (T.inverse().translation() - last_T_c_w.inverse().translation()).norm() <= opt.max_speed_mps * dt + 0.1 &&
+           RotationAngle(d.linear()) <= (opt.max_turn_dps * dt + 5.0) * M_PI / 180.0;
+  }
+
   Pose3 BestMarkerPose(const FrameFeatures& f, const std::vector<PoseObservation>& mobs, const Pose3& pred,
-                       bool have_prediction, bool* trusted) const {
+                       bool have_prediction, double stamp, bool* trusted) const {
     Pose3 best = pred;
     double best_score = have_prediction ? MarkerScore(mobs, pred) : 1e300;
     *trusted = have_prediction;
+    const bool short_loss = !have_prediction && metric && stamp - last_tracked_stamp <= opt.short_loss_s;
     for (const auto& m : f.markers) {
       const MapMarker* mm = map.FindMarker(m.id);
       if (!mm || !mm->valid) continue;
-      if (!have_prediction && m.Ratio() < opt.markers.min_ratio) continue;
-      for (int s = 0; s < (have_prediction ? 2 : 1); ++s) {
+      const bool unambiguous = m.Ratio() >= opt.markers.min_ratio;
+      int only = -1;  // lost briefly: the one solution the camera can have reached, if one
+      if (!have_prediction && !unambiguous) {
+        if (!short_loss) continue;
+        const bool r0 = Reachable(m.T_c_m[0] * mm->T_w_m.inverse(), stamp);
+        const bool r1 = Reachable(m.T_c_m[1] * mm->T_w_m.inverse(), stamp);
+        if (r0 == r1) continue;
+        only = r0 ? 0 : 1;
+      }
+      for (int s = 0; s < 2; ++s) {
+        if (!have_prediction && s != (only >= 0 ? only : 0)) continue;
         const Pose3 T = m.T_c_m[static_cast<size_t>(s)] * mm->T_w_m.inverse();
         if (have_prediction) {
           // A camera does not jump: far from the prediction is the flipped solution.
@@ -408,7 +431,7 @@ struct System::Impl {
     MarkerObservations(f, &mobs);
     bool marker_trusted = false;
     const bool have_markers = !mobs.empty();
-    Pose3 guess = have_markers ? BestMarkerPose(f, mobs, pred, continuous, &marker_trusted) : pred;
+    Pose3 guess = have_markers ? BestMarkerPose(f, mobs, pred, continuous, stamp, &marker_trusted) : pred;
     const bool use_markers = have_markers && marker_trusted;
     if (use_markers) {
       // The markers alone first: a good prediction for the point search.
@@ -467,8 +490,29 @@ struct System::Impl {
     if (continuous && velocity) {
       // A camera does not jump: a pose far from the motion model is a wrong solution
       // (a flipped marker, or matches to a drifted part of the map); the frame is
-      // reported lost rather than put into the trajectory.
-      if (Jumps(T, pred, 2.0)) return false;
+      // reported lost rather than put into the trajectory. Frames tracked on points
+      // alone get the physical bounds: close to the prediction,
+      // and no faster than the camera can move (a slide onto an aliased copy of the map
+      // accelerates a little every frame, each step close to the prediction). Marker
+      // corners alone are noisier (a few cm and degrees a frame at 2 m): the looser jump
+      // bound of the marker poses.
+      const double frames = std::max(1.0, std::round((stamp - last_tracked_stamp) * calib.fps));
+      const Pose3 d = T * pred.inverse();
+      if (markers_used > 0) {
+        if (Jumps(T, pred, 2.0 * frames)) return false;
+      } else {
+        if (d.translation().norm() > frames * opt.max_track_deviation_m ||
+            RotationAngle(d.linear()) > frames * opt.max_track_deviation_deg * M_PI / 180.0) {
+          return false;
+        }
+        const double dt = frames / calib.fps;
+        const Pose3 m = T * last_T_c_w.inverse();
+        if (metric && ((T.inverse().translation() - last_T_c_w.inverse().translation()).norm() >
+                           opt.max_speed_mps * dt + frames * 0.02 ||
+                       RotationAngle(m.linear()) > (opt.max_turn_dps * dt + frames * 1.0) * M_PI / 180.0)) {
+          return false;
+        }
+      }
     }
     return inliers >= needed || markers_used > 0;
   }
@@ -1039,8 +1083,11 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     s.state = TrackState::kLost;
     s.velocity.reset();
     r.state = TrackState::kLost;
-    // Lost right after initialisation: the map is too small to relocalise in; start over.
-    if (s.map.num_keyframes() <= s.opt.reset_max_keyframes) s.Reset();
+    // Lost right after initialisation, and not back within a moment (a small marker
+    // flickering out of detection): the map is too small to relocalise in; start over.
+    if (s.map.num_keyframes() <= s.opt.reset_max_keyframes && stamp - s.last_tracked_stamp > s.opt.short_loss_s) {
+      s.Reset();
+    }
     s.results.push_back(r);
     return s.results.back();
   }

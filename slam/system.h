@@ -31,6 +31,9 @@ struct SlamOptions {
   int two_view_max_gap_frames = 30;   // the two views at most this many frames apart
   double max_marker_jump_m = 0.25;   // while tracking, a marker pose this far from the
   double max_marker_jump_deg = 15.0; // motion model's prediction is not believed
+  double max_track_deviation_m = 0.12;   // a tracked pose this far from the motion model's
+  double max_track_deviation_deg = 8.0;  // prediction a frame is a wrong solution (aliased
+                                         // texture, flipped marker): the frame is lost
   double keyframe_ratio = 0.6;     // keyframe when inliers < ratio x the reference keyframe's tracked points
   double max_keyframe_gap_s = 1.0; // ... or when this long has passed since the last one
   double bootstrap_baseline = 0.1; // metres: keyframe spacing while the map has no points yet
@@ -40,6 +43,9 @@ struct SlamOptions {
   int triangulation_neighbours = 10;
   int relocalisation_candidates = 12;
   double max_speed_mps = 2.0;          // a relocalised pose is at most this fast from the last tracked one
+  double max_turn_dps = 120.0;         // ... and turned at most this fast (degrees a second)
+  double short_loss_s = 1.0;           // lost this briefly, an ambiguous marker view is resolved by
+                                       // the one IPPE solution reachable from the last tracked pose
   int spatial_neighbours = 10;         // keyframes added to the local map by position and view
   double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
