@@ -9,14 +9,26 @@ namespace mhslam::apps {
 
 void AddRunCommand(CLI::App& app) {
   struct Args {
-    std::string input, mode = "baseline", dictionary;
+    std::string input_path, mode = "baseline", dictionary;
     double marker_size = 0.0;
     int features = 0;
     slam::RunOptions options;
+    slam::InputOptions input;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("run", "run the SLAM on a sequence folder; writes trajectory, keyframes, map, stats");
-  cmd->add_option("INPUT", a->input, "sequence folder (camera.yaml, images.txt, optional rooms.yaml)")->required();
+  CLI::App* cmd = app.add_subcommand(
+      "run", "run the SLAM on a recording (folder, ROS1 bag, video); writes trajectory, keyframes, map, stats");
+  cmd->add_option("INPUT", a->input_path,
+                  "mhslam sequence folder, TUM RGB-D folder (rgb.txt), EuRoC folder (cam0/data.csv), ROS1 .bag, or a "
+                  "video file")
+      ->required();
+  cmd->add_option("--calib", a->input.calibration,
+                  "camera.yaml (OpenCV FileStorage: image_width, image_height, camera_matrix, "
+                  "distortion_coefficients, fps) instead of the input's own calibration");
+  cmd->add_option("--rooms", a->input.rooms, "rooms.yaml (marker dictionary, size, rooms) instead of the input's");
+  cmd->add_option("--image-topic", a->input.image_topic, "bags: the image topic (default: the only one)");
+  cmd->add_option("--info-topic", a->input.info_topic, "bags: the CameraInfo topic (default: the first one)");
+  cmd->add_option("--fps", a->input.fps, "videos: stamps = frame index / fps instead of the container's");
   cmd->add_option("-o,--output", a->options.out_dir, "output folder")->required();
   cmd->add_option("--mode", a->mode, "baseline (UcoSLAM-style) or semantic (walls and rooms)")->capture_default_str();
   cmd->add_option("--frames", a->options.max_frames, "process at most this many frames");
@@ -28,7 +40,7 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {
     a->options.mode = slam::ParseSlamMode(a->mode);
-    auto source = slam::OpenSequenceFolder(a->input);
+    auto source = slam::OpenInput(a->input_path, a->input);
     // Marker dictionary and size: flags, else the room dictionary, else the defaults.
     slam::SlamOptions& so = a->options.slam;
     if (const auto& rooms = source->rooms()) {

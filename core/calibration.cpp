@@ -83,6 +83,10 @@ Eigen::Matrix3d CameraCalibration::K() const {
   return K;
 }
 
+const char* DistortionModelName(DistortionModel model) {
+  return model == DistortionModel::kEquidistant ? "equidistant" : "radial-tangential";
+}
+
 bool CameraCalibration::HasDistortion() const {
   for (double d : distortion) {
     if (d != 0.0) return true;
@@ -155,6 +159,21 @@ CameraCalibration ParseCalibration(const std::string& text, const std::string& n
     }
   }
 
+  const cv::FileNode dm = fs["distortion_model"];
+  if (!dm.empty() && !dm.isNone()) {
+    const std::string model = dm.isString() ? static_cast<std::string>(dm) : std::string("(not a string)");
+    if (model == "radial-tangential" || model == "plumb_bob" || model == "radtan") {
+      calib.distortion_model = DistortionModel::kRadialTangential;
+    } else if (model == "equidistant" || model == "fisheye") {
+      calib.distortion_model = DistortionModel::kEquidistant;
+      if (calib.distortion[4] != 0.0) {
+        throw InputError(name, 0, "key 'distortion_coefficients': the equidistant model has 4 coefficients (k1 k2 k3 k4)");
+      }
+    } else {
+      throw InputError(name, 0, "key 'distortion_model': expected radial-tangential (plumb_bob) or equidistant, got '" +
+                                    model + "'");
+    }
+  }
   calib.fps = ReadReal(Required(fs, "fps", "a number (frames per second)", name), "fps", name);
   const cv::FileNode rs = fs["rolling_shutter_line_s"];
   if (!rs.empty() && !rs.isNone()) calib.rolling_shutter_line_s = ReadReal(rs, "rolling_shutter_line_s", name);
@@ -174,6 +193,9 @@ std::string FormatCalibration(const CameraCalibration& calib) {
   cv::Mat D(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) D.at<double>(0, i) = calib.distortion[i];
   fs << "distortion_coefficients" << D;
+  if (calib.distortion_model != DistortionModel::kRadialTangential) {
+    fs << "distortion_model" << DistortionModelName(calib.distortion_model);
+  }
   fs << "fps" << calib.fps;
   if (calib.rolling_shutter_line_s) fs << "rolling_shutter_line_s" << *calib.rolling_shutter_line_s;
   return fs.releaseAndGetString();

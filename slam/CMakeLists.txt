@@ -1,5 +1,5 @@
 find_package(yaml-cpp REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d aruco videoio)
 
 
 add_library(mhslam_slam
@@ -15,9 +15,11 @@ add_library(mhslam_slam
   run.cpp
   se3.cpp
   sequence.cpp
-  system.cpp)
+  sources.cpp
+  system.cpp
+  undistort.cpp)
 add_library(mhslam::slam ALIAS mhslam_slam)
 target_link_libraries(mhslam_slam
   PUBLIC mhslam_core opencv_core
-  PRIVATE yaml-cpp Ceres::ceres nlohmann_json::nlohmann_json Threads::Threads opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_features2d opencv_aruco mhslam_warnings)
+  PRIVATE yaml-cpp Ceres::ceres nlohmann_json::nlohmann_json Threads::Threads opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_features2d opencv_aruco opencv_videoio mhslam_warnings)
 target_link_libraries(mhslam_slam PRIVATE mhslam_rosbag)

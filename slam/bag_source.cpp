@@ -28,7 +28,9 @@ CameraCalibration FromCameraInfo(const sensor_msgs::CameraInfo& info) {
   k.cx = info.K[2];
   k.fy = info.K[4];
   k.cy = info.K[5];
-  for (size_t i = 0; i < 5 && i < info.D.size(); ++i) k.distortion[i] = info.D[i];
+  const bool fisheye = info.distortion_model == "equidistant";
+  if (fisheye) k.distortion_model = DistortionModel::kEquidistant;
+  for (size_t i = 0; i < (fisheye ? 4u : 5u) && i < info.D.size(); ++i) k.distortion[i] = info.D[i];
   return k;
 }
 
@@ -93,6 +95,21 @@ BagInfo ReadBagInfo(const std::string& path) {
   return info;
 }
 
+BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topic) {
+  try {
+    rosbag::Bag bag(path, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TopicQuery(topic));
+    for (const rosbag::MessageInstance& m : view) {
+      auto ci = m.instantiate<sensor_msgs::CameraInfo>();
+      if (!ci) throw InputError(path, 0, "topic '" + topic + "' holds " + m.getDataType() + ", expected sensor_msgs/CameraInfo");
+      return {FromCameraInfo(*ci), ci->distortion_model};
+    }
+  } catch (const rosbag::BagException& e) {
+    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+  }
+  throw InputError(path, 0, "no messages on the camera info topic '" + topic + "'");
+}
+
 Trajectory ReadBagPoses(const std::string& path, const std::string& topic) {
   Trajectory traj;
   size_t messages = 0;
@@ -136,7 +153,8 @@ struct BagImageSource::Impl {
   rosbag::Bag bag;
   std::unique_ptr<rosbag::View> view;
   rosbag::View::iterator it;
-  size_t size = 0;
+  size_t size = 0, read = 0;
+  std::string stopped;
 };
 
 BagImageSource::BagImageSource(const std::string& path, const std::string& topic) : impl_(std::make_unique<Impl>()) {
@@ -158,34 +176,41 @@ BagImageSource::~BagImageSource() = default;
 size_t BagImageSource::size() const { return impl_->size; }
 
 std::optional<BagFrame> BagImageSource::Next(std::string* warning) {
-  while (impl_->it != impl_->view->end()) {
-    // the iterator owns the message: read it before advancing
-    const rosbag::MessageInstance& m = *impl_->it;
-    std::string why;
-    BagFrame frame;
-    try {
-      if (auto img = m.instantiate<sensor_msgs::Image>()) {
-        frame.stamp = img->header.stamp.toSec();
-        frame.grey = GreyFromImage(*img, &why);
-      } else if (auto c = m.instantiate<sensor_msgs::CompressedImage>()) {
-        frame.stamp = c->header.stamp.toSec();
-        frame.grey = cv::imdecode(c->data, cv::IMREAD_GRAYSCALE);
-        if (frame.grey.empty()) why = "cannot decode the compressed image (format '" + c->format + "')";
-      } else {
-        why = "message type " + m.getDataType() + " is not sensor_msgs/Image or CompressedImage";
-      }
-    } catch (const std::exception& e) {
-      why = e.what();
+  if (impl_->it == impl_->view->end()) return std::nullopt;
+  // the iterator owns the message: read it before advancing
+  const rosbag::MessageInstance& m = *impl_->it;
+  std::string why;
+  BagFrame frame;
+  try {
+    if (auto img = m.instantiate<sensor_msgs::Image>()) {
+      frame.stamp = img->header.stamp.toSec();
+      frame.grey = GreyFromImage(*img, &why);
+    } else if (auto c = m.instantiate<sensor_msgs::CompressedImage>()) {
+      frame.stamp = c->header.stamp.toSec();
+      frame.grey = cv::imdecode(c->data, cv::IMREAD_GRAYSCALE);
+      if (frame.grey.empty()) why = "cannot decode the compressed image (format '" + c->format + "')";
+    } else {
+      why = "message type " + m.getDataType() + " is not sensor_msgs/Image or CompressedImage";
     }
-    if (!frame.grey.empty()) {
-      if (frame.stamp <= 0.0) frame.stamp = m.getTime().toSec();  // header without stamp: bag time
-      ++impl_->it;
-      return frame;
-    }
-    if (warning) *warning = impl_->path + ": " + impl_->topic + " at " + std::to_string(m.getTime().toSec()) + " s: " + why + ", skipped";
-    ++impl_->it;
+  } catch (const std::exception& e) {
+    frame.grey.release();
+    why = e.what();
   }
-  return std::nullopt;
+  if (frame.stamp <= 0.0) frame.stamp = m.getTime().toSec();  // header without stamp: bag time
+  if (frame.grey.empty() && warning) {
+    *warning = impl_->path + ": " + impl_->topic + " at " + std::to_string(m.getTime().toSec()) + " s: " + why + ", skipped";
+  }
+  ++impl_->read;
+  try {
+    ++impl_->it;
+  } catch (const std::exception& e) {  // a truncated or corrupt chunk: keep what was read
+    impl_->stopped = impl_->path + ": stopped after " + std::to_string(impl_->read) + " of " +
+                     std::to_string(impl_->size) + " messages on " + impl_->topic + " (" + e.what() + ")";
+    impl_->it = impl_->view->end();
+  }
+  return frame;
 }
+
+const std::string& BagImageSource::stopped() const { return impl_->stopped; }
 
 }  // namespace mhslam::slam

@@ -33,6 +33,13 @@ struct BagInfo {
 // Throws InputError naming the bag when it cannot be opened or read.
 BagInfo ReadBagInfo(const std::string& path);
 
+struct BagCameraInfo {
+  CameraCalibration calibration;
+  std::string distortion_model;
+};
+// The first sensor_msgs/CameraInfo on `topic`; InputError when there is none.
+BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topic);
+
 // The poses of a geometry_msgs/PoseStamped, PoseWithCovarianceStamped or
 // nav_msgs/Odometry topic as a trajectory (header stamps; a repeated stamp keeps the
 // first pose). Throws InputError when the topic is absent or holds another type.
@@ -52,9 +59,11 @@ class BagImageSource {
   BagImageSource& operator=(const BagImageSource&) = delete;
 
   size_t size() const;
-  // Decodes the next frame; nullopt at the end. A frame that cannot be decoded is
-  // skipped and reported in `warning` (the run counts it).
+  // Decodes the next frame; nullopt at the end. A frame that cannot be decoded comes
+  // back with an empty image and the reason in `warning` (the run skips and counts it).
   std::optional<BagFrame> Next(std::string* warning = nullptr);
+  // Non-empty when reading stopped early at a corrupt or truncated chunk: where and why.
+  const std::string& stopped() const;
 
  private:
   struct Impl;

@@ -54,10 +54,8 @@ void RemoveKeypointsOnMarkers(const std::vector<MarkerObservation>& markers, Orb
 
 Frontend::Frontend(const CameraCalibration& calibration, const OrbOptions& orb, const MarkerDetectorOptions& markers,
                    bool detect_markers)
-    : calibration_(calibration), orb_(orb), markers_(markers, calibration), detect_markers_(detect_markers) {
-  K_ = (cv::Mat_<double>(3, 3) << calibration.fx, 0, calibration.cx, 0, calibration.fy, calibration.cy, 0, 0, 1);
-  D_ = cv::Mat(1, 5, CV_64F);
-  for (int i = 0; i < 5; ++i) D_.at<double>(0, i) = calibration.distortion[static_cast<size_t>(i)];
+    : calibration_(calibration), orb_(orb), markers_(markers, calibration), undistort_(calibration),
+      detect_markers_(detect_markers) {
 }
 
 FrameFeatures Frontend::Process(const cv::Mat& grey, FrontendTimes* times) const {
@@ -82,7 +80,7 @@ FrameFeatures Frontend::Process(const cv::Mat& grey, FrontendTimes* times) const
   if (calibration_.HasDistortion() && n > 0) {
     std::vector<cv::Point2f> in(n), out;
     for (size_t i = 0; i < n; ++i) in[i] = orb.keypoints[i].pt;
-    cv::undistortPoints(in, out, K_, D_, cv::noArray(), K_);
+    undistort_.Apply(in, &out);
     for (size_t i = 0; i < n; ++i) f.points[i] = Eigen::Vector2d(out[i].x, out[i].y);
   } else {
     for (size_t i = 0; i < n; ++i) f.points[i] = Eigen::Vector2d(orb.keypoints[i].pt.x, orb.keypoints[i].pt.y);

@@ -7,6 +7,7 @@
 #include "slam/frame.h"
 #include "slam/marker_detector.h"
 #include "slam/orb_extractor.h"
+#include "slam/undistort.h"
 
 namespace mhslam::slam {
 
@@ -25,7 +26,7 @@ class Frontend {
   CameraCalibration calibration_;
   OrbExtractor orb_;
   MarkerDetector markers_;
-  cv::Mat K_, D_;
+  PixelUndistorter undistort_;
   bool detect_markers_;
 };
 

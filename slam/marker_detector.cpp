@@ -1,5 +1,7 @@
 #include "slam/marker_detector.h"
 
+#include "slam/undistort.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -17,8 +19,9 @@ namespace mhslam::slam {
 struct MarkerDetector::Impl {
   cv::Ptr<cv::aruco::Dictionary> dictionary;
   cv::Ptr<cv::aruco::DetectorParameters> params;
+  explicit Impl(const CameraCalibration& k) : undistort(k) {}
   cv::Matx33d K;
-  cv::Mat D;
+  PixelUndistorter undistort;
   int cells = 8;
   std::vector<cv::Point3f> object;
 };
@@ -30,7 +33,7 @@ void MarkerDetectorOptions::Check() const {
 }
 
 MarkerDetector::MarkerDetector(const MarkerDetectorOptions& options, const CameraCalibration& k)
-    : options_(options), impl_(std::make_unique<Impl>()) {
+    : options_(options), impl_(std::make_unique<Impl>(k)) {
   options.Check();
   const auto info = FindArucoDictionary(options.dictionary);
   impl_->dictionary = cv::aruco::getPredefinedDictionary(static_cast<cv::aruco::PREDEFINED_DICTIONARY_NAME>(info->cv_id));
@@ -38,8 +41,6 @@ MarkerDetector::MarkerDetector(const MarkerDetectorOptions& options, const Camer
   impl_->params = cv::aruco::DetectorParameters::create();
   impl_->params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;  // refined below, per marker
   impl_->K = cv::Matx33d(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
-  impl_->D = cv::Mat(1, 5, CV_64F);
-  for (int i = 0; i < 5; ++i) impl_->D.at<double>(0, i) = k.distortion[i];
   const float h = static_cast<float>(0.5 * options.marker_size);
   impl_->object = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};  // ArUco corner order
 }
@@ -63,7 +64,7 @@ std::vector<MarkerObservation> MarkerDetector::Detect(const cv::Mat& grey) const
     cv::cornerSubPix(grey, c, cv::Size(win, win), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::MAX_ITER | cv::TermCriteria::EPS, 30, 0.01));
     std::vector<cv::Point2f> undistorted;
-    cv::undistortPoints(c, undistorted, impl_->K, impl_->D, cv::noArray(), impl_->K);
+    impl_->undistort.Apply(c, &undistorted);
     std::vector<cv::Mat> rvecs, tvecs;
     cv::Mat errors;
     const int n = cv::solvePnPGeneric(impl_->object, undistorted, impl_->K, cv::noArray(), rvecs, tvecs, false,

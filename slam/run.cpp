@@ -1,6 +1,9 @@
 #include "slam/run.h"
 
 #include <algorithm>
+#include <atomic>
+#include <csignal>
+#include <limits>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -22,40 +25,29 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-class FolderSource : public FrameSource {
+// SIGINT/SIGTERM during a run ask it to stop at the next frame (and write its outputs);
+// the previous handlers come back afterwards.
+std::atomic<bool> g_interrupt{false};
+extern "C" void OnInterrupt(int) { g_interrupt.store(true); }
+
+class InterruptGuard {
  public:
-  explicit FolderSource(const std::string& folder) : seq_(folder) {
-    // A calibration for another image size is an error before any work.
-    for (size_t i = 0; i < seq_.size(); ++i) {
-      const cv::Mat first = cv::imread(seq_.frame(i).path, cv::IMREAD_GRAYSCALE);
-      if (first.empty()) continue;
-      const CameraCalibration& c = seq_.calibration();
-      if (first.cols != c.image_width || first.rows != c.image_height) {
-        throw InputError(seq_.frame(i).path, 0,
-                         "the frame is " + std::to_string(first.cols) + "x" + std::to_string(first.rows) +
-                             " pixels but camera.yaml says " + std::to_string(c.image_width) + "x" +
-                             std::to_string(c.image_height));
-      }
-      break;
-    }
+  InterruptGuard() {
+    g_interrupt.store(false);
+    old_int_ = std::signal(SIGINT, OnInterrupt);
+    old_term_ = std::signal(SIGTERM, OnInterrupt);
   }
-  size_t size() const override { return seq_.size(); }
-  bool Next(InputFrame* f) override {
-    if (next_ >= seq_.size()) return false;
-    f->stamp = seq_.frame(next_).stamp;
-    f->warning.clear();
-    auto grey = seq_.LoadGrey(next_, &f->warning);
-    f->grey = grey ? *grey : cv::Mat();
-    ++next_;
-    return true;
+  ~InterruptGuard() {
+    std::signal(SIGINT, old_int_);
+    std::signal(SIGTERM, old_term_);
   }
-  const CameraCalibration& calibration() const override { return seq_.calibration(); }
-  const std::optional<RoomDictionary>& rooms() const override { return seq_.rooms(); }
-  std::string name() const override { return seq_.folder(); }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  static bool Requested() { return g_interrupt.load(); }
 
  private:
-  Sequence seq_;
-  size_t next_ = 0;
+  void (*old_int_)(int) = SIG_DFL;
+  void (*old_term_)(int) = SIG_DFL;
 };
 
 struct Processed {
@@ -173,6 +165,9 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   nlohmann::json j;
   j["version"] = 1;
   j["source"] = source.name();
+  j["input_kind"] = source.kind();
+  if (!summary.stopped.empty()) j["stopped"] = summary.stopped;
+  if (summary.interrupted) j["interrupted"] = true;
   j["mode"] = SlamModeName(opt.mode);
   j["complete"] = complete;
   j["markers_used"] = opt.use_markers;
@@ -237,10 +232,6 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
 
 }  // namespace
 
-std::unique_ptr<FrameSource> OpenSequenceFolder(const std::string& folder) {
-  return std::make_unique<FolderSource>(folder);
-}
-
 SlamMode ParseSlamMode(const std::string& name) {
   if (name == "baseline") return SlamMode::kBaseline;
   if (name == "semantic") return SlamMode::kSemantic;
@@ -299,26 +290,42 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     WriteOutputs(options, *source, system, times, summary, complete);
   };
 
+  InterruptGuard interrupt;
   try {
     std::future<Processed> next = std::async(std::launch::async, produce);
     int index = 0;
+    double last_stamp = -std::numeric_limits<double>::infinity();
     while (true) {
       Processed cur = next.get();
       if (cur.end) break;
+      if (InterruptGuard::Requested()) {  // SIGINT/SIGTERM: write what was tracked, marked incomplete
+        summary.interrupted = true;
+        std::cerr << "\nrun: interrupted after " << summary.frames << " frames; writing what was tracked\n";
+        break;
+      }
       next = std::async(std::launch::async, produce);
       ++summary.frames;
+      if (!cur.input.grey.empty() && !(cur.input.stamp > last_stamp)) {
+        cur.input.warning = source->name() + ": frame " + std::to_string(index) + " stamp " +
+                            std::to_string(cur.input.stamp) + " s is not after the previous frame's (" +
+                            std::to_string(last_stamp) + " s), skipped";
+        cur.input.grey.release();
+      }
       if (cur.input.grey.empty()) {
         ++summary.skipped;
         std::cerr << "run: warning: " << cur.input.warning << "\n";
         ++index;
         continue;
       }
+      last_stamp = cur.input.stamp;
       system.Track(index, cur.input.stamp, std::move(cur.features));
       times.push_back({cur.load_s, cur.times.orb_s, cur.times.markers_s});
       ++index;
       progress.Update(summary.frames);
     }
     progress.Finish();
+    summary.stopped = source->stopped();
+    if (!summary.stopped.empty()) std::cerr << "run: warning: " << summary.stopped << "\n";
   } catch (...) {
     progress.Finish();
     try {
@@ -327,7 +334,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     }
     throw;
   }
-  finish(true);
+  finish(!summary.interrupted);
   return summary;
 }
 

@@ -12,30 +12,10 @@
 
 #include "core/calibration.h"
 #include "slam/room_dictionary.h"
+#include "slam/sources.h"
 #include "slam/system.h"
 
 namespace mhslam::slam {
-
-struct InputFrame {
-  double stamp = 0.0;
-  cv::Mat grey;  // empty: the frame could not be read (skipped, counted)
-  std::string warning;
-};
-
-// A recording, read in order.
-class FrameSource {
- public:
-  virtual ~FrameSource() = default;
-  virtual size_t size() const = 0;                // frames announced
-  virtual bool Next(InputFrame* frame) = 0;       // false at the end
-  virtual const CameraCalibration& calibration() const = 0;
-  // The room dictionary that came with the recording (rooms.yaml), if any.
-  virtual const std::optional<RoomDictionary>& rooms() const = 0;
-  virtual std::string name() const = 0;
-};
-
-// A sequence folder (camera.yaml, images.txt, optional rooms.yaml).
-std::unique_ptr<FrameSource> OpenSequenceFolder(const std::string& folder);
 
 enum class SlamMode { kBaseline, kSemantic };
 SlamMode ParseSlamMode(const std::string& name);  // throws InputError
@@ -53,6 +33,8 @@ struct RunOptions {
 struct RunSummary {
   size_t frames = 0, skipped = 0, tracked = 0, lost = 0, keyframes = 0, points = 0, markers = 0;
   double seconds = 0.0, fps = 0.0;
+  bool interrupted = false;  // stopped by SIGINT/SIGTERM (outputs marked incomplete)
+  std::string stopped;       // why the input ended early (a truncated bag), if it did
   double TrackedRatio() const { return frames ? static_cast<double>(tracked) / static_cast<double>(frames) : 0.0; }
 };
 

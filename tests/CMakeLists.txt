@@ -30,7 +30,7 @@ mhslam_test(synth_lidar_test mhslam_synth)
 mhslam_test(synth_bag_test mhslam_testing_synth mhslam_synth mhslam_rosbag opencv_imgcodecs)
 mhslam_test(synth_render_test mhslam_synth opencv_aruco opencv_calib3d opencv_imgproc)
 mhslam_test(reference_walls_test mhslam_eval mhslam_synth)
-mhslam_test(slam_frontend_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
+mhslam_test(slam_frontend_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc opencv_calib3d)
 mhslam_test(slam_orb_test mhslam_slam mhslam_synth opencv_features2d opencv_imgproc)
 mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
 mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
@@ -44,3 +44,10 @@ target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_synth GTest
 target_compile_definitions(slam_system_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(slam_system_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_marker_wall)
 add_dependencies(slam_system_test mhslam)
+
+# Every input kind of `mhslam run` on one rendered sequence (cached like the above).
+add_executable(slam_inputs_test slam_inputs_test.cpp)
+target_link_libraries(slam_inputs_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
+                      opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json mhslam_warnings)
+target_compile_definitions(slam_inputs_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
+gtest_discover_tests(slam_inputs_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_inputs)

@@ -94,5 +94,21 @@ TEST(Calibration, BadInputNamesTheField) {
   ExpectCalibError("", "");
 }
 
+
+TEST(Calibration, EquidistantModelRoundTripsAndUnknownModelsAreNamed) {
+  const std::string fisheye = Replace(Replace(kOrbSlamStyle, "fps: 30", "distortion_model: equidistant\nfps: 30"),
+                                      "0.1, -0.2, 0.001, 0.002, 0.05", "0.1, -0.02, 0.003, -0.001, 0");
+  const CameraCalibration k = ParseCalibration(fisheye, "camera.yaml");
+  EXPECT_EQ(k.distortion_model, DistortionModel::kEquidistant);
+  EXPECT_DOUBLE_EQ(k.distortion[2], 0.003);
+  const CameraCalibration back = ParseCalibration(FormatCalibration(k), "formatted");
+  EXPECT_EQ(back.distortion_model, DistortionModel::kEquidistant);
+  EXPECT_EQ(back.distortion, k.distortion);
+  // the default model is not written, and reads back as radial-tangential
+  EXPECT_EQ(FormatCalibration(ParseCalibration(kOrbSlamStyle, "c")).find("distortion_model"), std::string::npos);
+  ExpectCalibError(Replace(kOrbSlamStyle, "fps: 30", "distortion_model: kannala\nfps: 30"), "distortion_model");
+  ExpectCalibError(Replace(kOrbSlamStyle, "fps: 30", "distortion_model: equidistant\nfps: 30"), "4 coefficients");
+}
+
 }  // namespace
 }  // namespace mhslam

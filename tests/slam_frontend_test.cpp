@@ -2,6 +2,7 @@
 // frames with exact marker poses, and the sequence folder reader.
 #include <filesystem>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -9,6 +10,7 @@
 #include "core/file_util.h"
 #include "slam/marker_detector.h"
 #include "slam/sequence.h"
+#include "slam/undistort.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
 #include "synth/scene_io.h"
@@ -144,6 +146,41 @@ TEST(Sequence, ReadsARenderedFolderLikeACamera) {
   WriteFileAtomic(out + "/rooms.yaml", "marker_size: -1\n");
   EXPECT_THROW(Sequence{out}, InputError);
   EXPECT_THROW(Sequence{tmp.File("nowhere")}, InputError);
+}
+
+
+// Both distortion models: pixels distorted by OpenCV's forward model come back to the
+// pinhole pixels they were made from.
+TEST(Undistort, BothModelsInvertTheirForwardModel) {
+  CameraCalibration k;
+  std::vector<cv::Point3f> rays;
+  for (float x = -0.5f; x <= 0.5f; x += 0.25f) {
+    for (float y = -0.35f; y <= 0.35f; y += 0.175f) rays.emplace_back(x, y, 1.0f);
+  }
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  for (const DistortionModel model : {DistortionModel::kRadialTangential, DistortionModel::kEquidistant}) {
+    k.distortion_model = model;
+    std::vector<cv::Point2f> distorted;
+    if (model == DistortionModel::kEquidistant) {
+      k.distortion = {0.08, -0.02, 0.004, -0.001, 0.0};
+      const std::vector<double> D(k.distortion.begin(), k.distortion.begin() + 4);
+      cv::fisheye::projectPoints(rays, distorted, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D);
+    } else {
+      k.distortion = {-0.12, 0.05, 0.001, -0.0015, 0.01};
+      const std::vector<double> D(k.distortion.begin(), k.distortion.end());
+      cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D, distorted);
+    }
+    std::vector<cv::Point2f> out;
+    PixelUndistorter(k).Apply(distorted, &out);
+    ASSERT_EQ(out.size(), rays.size());
+    double moved = 0.0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      const cv::Point2f pinhole(static_cast<float>(k.fx * rays[i].x + k.cx), static_cast<float>(k.fy * rays[i].y + k.cy));
+      EXPECT_LT(cv::norm(out[i] - pinhole), 0.02) << DistortionModelName(model) << " " << i;
+      moved = std::max(moved, cv::norm(distorted[i] - pinhole));
+    }
+    EXPECT_GT(moved, 5.0) << "the distortion must matter for the test to mean something";
+  }
 }
 
 }  // namespace

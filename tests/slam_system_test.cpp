@@ -297,7 +297,7 @@ TEST_F(SlamRun, CliRunWritesOutputsAndRejectsBadInput) {
   EXPECT_THAT(err, ::testing::HasSubstr("30 frames"));
   EXPECT_TRUE(std::filesystem::exists(out + "/trajectory.txt"));
   EXPECT_EQ(testing::RunCli("run " + tmp_->File("nothing_here") + " -o " + out, nullptr, &err), 2);
-  EXPECT_THAT(err, ::testing::HasSubstr("not a sequence folder"));
+  EXPECT_THAT(err, ::testing::HasSubstr("does not exist"));
   EXPECT_EQ(testing::RunCli("run " + seq_ + " -o " + out + " --mode fancy", nullptr, &err), 2);
   EXPECT_THAT(err, ::testing::HasSubstr("unknown mode 'fancy'"));
   EXPECT_EQ(testing::RunCli("run " + seq_ + " -o " + out + " --marker-size -1", nullptr, &err), 2);
