@@ -15,6 +15,8 @@
 #include "eval/reference_walls.h"
 #include "eval/wall_metrics.h"
 #include "eval/report.h"
+#include "eval/run_metrics.h"
+#include "eval/tables.h"
 
 namespace mhslam::apps {
 namespace {
@@ -114,8 +116,57 @@ std::string PlanesJson(const std::vector<eval::ExtractedPlane>& planes, const st
 }  // namespace
 
 void AddEvalCommands(CLI::App& app) {
-  CLI::App* eval_cmd = app.add_subcommand("eval", "evaluate trajectories (and, later, maps)");
-  eval_cmd->require_subcommand(1);
+  CLI::App* eval_cmd = app.add_subcommand(
+      "eval", "evaluate a run (eval SEQ OUT: trajectory and map -> OUT/metrics.json), or trajectories, tables, planes");
+  eval_cmd->require_subcommand(0, 1);
+
+  // --- eval SEQ OUT ---
+  struct RunEvalArgs {
+    std::string seq, run, json;
+    eval::RunMetricsOptions options;
+    bool quiet = false;
+  };
+  auto run_eval = std::make_shared<RunEvalArgs>();
+  eval_cmd->add_option("SEQ", run_eval->seq, "sequence folder with groundtruth.txt (and gt_map.yaml, lidar.pcd)");
+  eval_cmd->add_option("OUT", run_eval->run, "output folder of mhslam run");
+  eval_cmd->add_option("--json", run_eval->json, "where metrics.json goes (default OUT/metrics.json)");
+  eval_cmd->add_option("--rpe-delta", run_eval->options.rpe_delta_m, "RPE pair distance along the path, metres")
+      ->capture_default_str();
+  eval_cmd->add_flag("--quiet,-q", run_eval->quiet, "no printed summary");
+  eval_cmd->callback([eval_cmd, run_eval] {
+    if (!eval_cmd->get_subcommands().empty()) return;
+    if (run_eval->seq.empty() || run_eval->run.empty()) {
+      throw InputError("eval: give SEQ OUT (a sequence folder and a run's output folder), or a subcommand: ate, rpe, table, planes, reference-walls");
+    }
+    const eval::RunMetrics m = eval::EvaluateRun(run_eval->seq, run_eval->run, run_eval->options);
+    const std::string json = run_eval->json.empty() ? run_eval->run + "/metrics.json" : run_eval->json;
+    WriteFileAtomic(json, eval::FormatRunMetricsJson(m));
+    if (m.aligned_trajectory.size() > 0) {
+      WriteTrajectory(run_eval->run + "/trajectory_aligned.txt", m.aligned_trajectory, TrajectoryFormat::kTum);
+    }
+    if (!run_eval->quiet) std::cout << eval::FormatRunMetricsText(m) << "  -> " << json << "\n" << std::flush;
+  });
+
+  // --- eval table ---
+  struct TableArgs {
+    std::vector<std::string> runs;
+    std::string format = "md", out;
+  };
+  auto table = std::make_shared<TableArgs>();
+  CLI::App* table_cmd = eval_cmd->add_subcommand("table", "Table II: ATE RMSE/STD per sequence and mode, from metrics.json files");
+  table_cmd->add_option("RUN", table->runs, "metrics.json files or run folders holding one")->required();
+  table_cmd->add_option("--format", table->format, "md, csv or tex")->check(CLI::IsMember({"md", "csv", "tex"}))->capture_default_str();
+  table_cmd->add_option("-o,--output", table->out, "write the table here (default: print it)");
+  table_cmd->callback([table] {
+    std::vector<eval::RunRow> rows;
+    for (const std::string& r : table->runs) rows.push_back(eval::ReadRunRow(r));
+    const std::string text = eval::FormatAteTable(rows, *eval::ParseTableFormat(table->format));
+    if (table->out.empty()) {
+      std::cout << text << std::flush;
+    } else {
+      WriteFileAtomic(table->out, text);
+    }
+  });
 
   // --- eval ate ---
   auto ate = std::make_shared<CommonArgs>();
@@ -186,17 +237,8 @@ void AddEvalCommands(CLI::App& app) {
   refwalls_cmd->add_option("SEQ", *refwalls, "rendered sequence folder")->required();
   refwalls_cmd->callback([refwalls] {
     const eval::GtMap gt = eval::ReadGtMap(*refwalls + "/gt_map.yaml");
-    const auto points = eval::ReadPointCloud(*refwalls + "/lidar.pcd");
-    std::vector<eval::WallPlane> extracted;
-    for (const auto& p : eval::ExtractPlanes(points)) {
-      if (p.kind != eval::PlaneKind::kWall) continue;
-      eval::WallPlane w;
-      w.id = "lidar#" + std::to_string(extracted.size());
-      w.normal = p.normal;
-      w.d = p.d;
-      w.centre = p.centroid;
-      extracted.push_back(w);
-    }
+    const std::vector<eval::WallPlane> extracted =
+        eval::LidarWallPlanes(*refwalls + "/lidar.pcd", eval::PlaneExtractionOptions{}, 0.1);
     const eval::WallMetrics m = eval::MatchWalls(eval::GtWallPlanes(gt), extracted);
     std::printf("%zu true walls, %zu extracted; matched %zu\n%-24s %-10s %9s %9s %9s\n", m.reference_walls,
                 m.estimated_walls, m.matched.size(), "true wall", "extracted", "angle(deg)", "offset(m)", "rms(m)");

@@ -6,6 +6,8 @@ add_library(mhslam_eval
   pose_error.cpp
   reference_walls.cpp
   report.cpp
+  run_metrics.cpp
+  tables.cpp
   statistics.cpp
   wall_metrics.cpp)
 add_library(mhslam::eval ALIAS mhslam_eval)

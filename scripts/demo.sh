@@ -70,20 +70,11 @@ echo "Rendered scenes/corridor_small.yaml (90 frames) into $out/corridor_small; 
 "$mhslam" render scenes/marker_wall_small.yaml -o "$out/marker_wall_small" --spp 1 --quiet
 "$mhslam" run "$out/marker_wall_small" --mode baseline -o "$out/marker_wall_small-base" --quiet
 echo
-echo "SLAM (baseline mode) on scenes/marker_wall_small.yaml, ATE against the exact ground truth:"
-"$mhslam" eval ate "$out/marker_wall_small/groundtruth.txt" "$out/marker_wall_small-base/trajectory.txt" \
-  --json "$out/marker_wall_small-base/ate_se3.json" -q
-"$mhslam" eval ate "$out/marker_wall_small/groundtruth.txt" "$out/marker_wall_small-base/trajectory.txt" \
-  --align sim3 --json "$out/marker_wall_small-base/ate_sim3.json" -q
-/usr/bin/python3 - "$out/marker_wall_small-base" <<'PY'
-import json, os, sys
-d = sys.argv[1]
-st = json.load(open(os.path.join(d, "stats.json")))["totals"]
-for name in ("se3", "sim3"):
-    j = json.load(open(os.path.join(d, f"ate_{name}.json")))
-    print(f"  {name}: {j['pairs']} poses, RMSE {j['rmse']:.4f} m, STD {j['std']:.4f} m, scale {j['scale']:.4f}")
-print(f"  tracked {st['tracked']}/{st['frames']} frames, {st['keyframes']} keyframes, {st['markers']} markers, "
-      f"{st['fps']:.1f} frames/s")
-PY
+echo "SLAM (baseline mode) on scenes/marker_wall_small.yaml, evaluated against the exact ground truth:"
+"$mhslam" eval "$out/marker_wall_small" "$out/marker_wall_small-base"
+echo
+echo "Table II form (ATE, metres; the lower RMSE in bold):"
+"$mhslam" eval table "$out/marker_wall_small-base" --format md | tee "$out/ate.md"
+/usr/bin/python3 scripts/plot.py "$out/marker_wall_small" "$out/marker_wall_small-base" -o "$out/plots"
 echo "(semantic mode lands with its issue)"
 echo "demo: results in $out" >&2

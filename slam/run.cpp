@@ -121,7 +121,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
     AppendDouble(&y, kf.stamp);
     y += ", T_w_c: " + FormatPoseYaml(kf.T_c_w.inverse()) + "}\n";
   }
-  y += "markers:\n";
+  y += summary.markers ? "markers:\n" : "markers: []\n";
   for (const auto& [id, m] : map.markers()) {
     if (!m.valid) continue;
     y += "  - {id: " + std::to_string(id) + ", size: ";

@@ -51,3 +51,10 @@ target_link_libraries(slam_inputs_test PRIVATE mhslam_testing mhslam_synth GTest
                       opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json mhslam_warnings)
 target_compile_definitions(slam_inputs_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(slam_inputs_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_inputs)
+
+# `mhslam eval SEQ OUT` on runs made from the truth with known errors (cached render).
+add_executable(eval_run_test eval_run_test.cpp)
+target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_eval
+                      nlohmann_json::nlohmann_json mhslam_warnings)
+target_compile_definitions(eval_run_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
+gtest_discover_tests(eval_run_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_eval)

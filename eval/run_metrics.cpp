@@ -1,0 +1,351 @@
+#include "eval/run_metrics.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/trajectory_io.h"
+#include "eval/gt_map.h"
+#include "eval/align.h"
+#include "eval/pose_error.h"
+
+namespace mhslam::eval {
+namespace fs = std::filesystem;
+namespace {
+
+[[noreturn]] void Fail(const std::string& file, const YAML::Node& at, const std::string& what) {
+  const YAML::Mark m = at.Mark();
+  throw InputError(file, m.line >= 0 ? m.line + 1 : 0, what);
+}
+
+Eigen::Vector3d Vec3(const std::string& file, const YAML::Node& n, const char* key) {
+  if (!n.IsSequence() || n.size() != 3) Fail(file, n, std::string(key) + ": expected [x, y, z]");
+  try {
+    return {n[0].as<double>(), n[1].as<double>(), n[2].as<double>()};
+  } catch (const YAML::Exception&) {
+    Fail(file, n, std::string(key) + ": expected 3 numbers");
+  }
+}
+
+double RotationDeg(const Eigen::Matrix3d& R) {
+  return std::acos(std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+nlohmann::json StatsJson(const ErrorStatistics& s) {
+  return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+          {"std", s.std},     {"min", s.min},   {"max", s.max}};
+}
+
+nlohmann::json OptionalJson(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+
+nlohmann::json WallsJson(const WallMetrics& w) {
+  nlohmann::json matched = nlohmann::json::array();
+  for (const WallError& e : w.matched) {
+    matched.push_back({{"reference", e.reference_id}, {"estimate", e.estimate_id}, {"angle_deg", e.angle_deg},
+                       {"offset_m", e.offset_m}, {"rms_m", e.rms_m}});
+  }
+  return {{"reference_walls", w.reference_walls}, {"estimated_walls", w.estimated_walls},
+          {"precision", OptionalJson(w.precision)},   {"recall", OptionalJson(w.recall)},
+          {"median_angle_deg", OptionalJson(w.median_angle_deg)}, {"max_angle_deg", OptionalJson(w.max_angle_deg)},
+          {"median_offset_m", OptionalJson(w.median_offset_m)},   {"max_offset_m", OptionalJson(w.max_offset_m)},
+          {"median_rms_m", OptionalJson(w.median_rms_m)},         {"max_rms_m", OptionalJson(w.max_rms_m)},
+          {"matched", matched}};
+}
+
+std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, AlignmentMode mode, const std::string& gt_name,
+                              const std::string& est_name, std::vector<std::string>* notes, Sim3* alignment = nullptr) {
+  AteOptions o;
+  o.alignment = mode;
+  o.keep_trajectories = false;
+  try {
+    const AteResult r = ComputeAte(gt, est, o, gt_name, est_name);
+    if (alignment) *alignment = r.alignment;
+    return AteFigures{r.stats, r.alignment.scale};
+  } catch (const InputError& e) {
+    notes->push_back(std::string("ATE (") + AlignmentModeName(mode) + ") of " + est_name + ": " + e.message());
+    return std::nullopt;
+  }
+}
+
+}  // namespace
+
+SlamMap ReadSlamMap(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(ReadFile(path));
+  } catch (const YAML::Exception& e) {
+    throw InputError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, "not valid YAML: " + e.msg);
+  }
+  if (!root.IsMap()) throw InputError(path, 0, "expected mhslam run's map.yaml (a map with markers, walls)");
+  SlamMap map;
+  if (const YAML::Node markers = root["markers"]; markers && !markers.IsNull()) {
+    if (!markers.IsSequence()) Fail(path, markers, "markers: expected a list");
+    for (const YAML::Node& m : markers) {
+      SlamMapMarker mm;
+      try {
+        mm.id = m["id"].as<int>();
+        mm.size = m["size"].as<double>();
+        const YAML::Node T = m["T_w_m"];
+        if (!T || !T["position"] || !T["quaternion_xyzw"]) Fail(path, m, "markers: T_w_m needs position and quaternion_xyzw");
+        const YAML::Node q = T["quaternion_xyzw"];
+        if (!q.IsSequence() || q.size() != 4) Fail(path, q, "T_w_m.quaternion_xyzw: expected [x, y, z, w]");
+        mm.T_w_m = PoseFromPositionQuatXYZW(Vec3(path, T["position"], "T_w_m.position"), q[0].as<double>(),
+                                            q[1].as<double>(), q[2].as<double>(), q[3].as<double>());
+      } catch (const YAML::Exception&) {
+        Fail(path, m, "markers: expected {id, size, T_w_m: {position, quaternion_xyzw}}");
+      }
+      map.markers.push_back(mm);
+    }
+  }
+  if (const YAML::Node walls = root["walls"]; walls && !walls.IsNull()) {
+    if (!walls.IsSequence()) Fail(path, walls, "walls: expected a list");
+    for (const YAML::Node& w : walls) {
+      WallPlane p;
+      try {
+        p.id = w["id"].as<std::string>();
+        const YAML::Node plane = w["plane"];
+        if (!plane || !plane.IsSequence() || plane.size() != 4) Fail(path, w, "walls: plane: expected [nx, ny, nz, d]");
+        const Eigen::Vector3d n(plane[0].as<double>(), plane[1].as<double>(), plane[2].as<double>());
+        if (!(n.norm() > 1e-9)) Fail(path, plane, "walls: plane normal is zero");
+        p.normal = n.normalized();
+        p.d = plane[3].as<double>() / n.norm();
+        p.centre = w["centre"] ? Vec3(path, w["centre"], "walls: centre") : Eigen::Vector3d(-p.d * p.normal);
+      } catch (const YAML::Exception&) {
+        Fail(path, w, "walls: expected {id, plane: [nx, ny, nz, d], centre: [x, y, z]}");
+      }
+      map.walls.push_back(p);
+    }
+  }
+  return map;
+}
+
+std::vector<WallPlane> LidarWallPlanes(const std::string& cloud_path, const PlaneExtractionOptions& options, double step) {
+  std::vector<WallPlane> walls;
+  for (const ExtractedPlane& p : ExtractPlanes(ReadPointCloud(cloud_path), options)) {
+    if (p.kind != PlaneKind::kWall) continue;
+    WallPlane w;
+    w.id = "lidar#" + std::to_string(walls.size());
+    w.normal = p.normal;
+    w.d = p.d;
+    w.centre = p.centroid;
+    for (double s = p.s_min; s <= p.s_max + 1e-9; s += step) {
+      for (double z = p.z_min; z <= p.z_max + 1e-9; z += step) {
+        Eigen::Vector3d q = -p.d * p.normal + s * p.axis + z * options.up;
+        q -= (p.normal.dot(q) + p.d) * p.normal;
+        w.samples.push_back(q);
+      }
+    }
+    walls.push_back(w);
+  }
+  return walls;
+}
+
+RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const RunMetricsOptions& options) {
+  options.walls.Check();
+  options.planes.Check();
+  RunMetrics m;
+  m.run_dir = run_dir;
+  m.sequence = fs::path(seq_dir).lexically_normal().filename().string();
+  if (m.sequence.empty() || m.sequence == ".") m.sequence = fs::path(seq_dir).lexically_normal().parent_path().filename().string();
+  const std::string gt_path = (fs::path(seq_dir) / "groundtruth.txt").string();
+  if (!fs::is_regular_file(gt_path)) throw InputError(gt_path, 0, "missing: the sequence's ground truth (eval needs a rendered or referenced sequence)");
+  const std::string stats_path = (fs::path(run_dir) / "stats.json").string();
+  nlohmann::json stats;
+  try {
+    stats = nlohmann::json::parse(ReadFile(stats_path));
+    m.mode = stats.at("mode").get<std::string>();
+    m.complete = stats.value("complete", true);
+    m.frames = stats.at("totals").at("frames").get<size_t>();
+    m.tracked = stats.at("totals").at("tracked").get<size_t>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(stats_path, 0, std::string("not mhslam run's stats.json: ") + e.what());
+  }
+  m.tracked_ratio = m.frames ? static_cast<double>(m.tracked) / static_cast<double>(m.frames) : 0.0;
+  const Trajectory gt = ReadTrajectory(gt_path);
+  m.path_length_m = gt.PathLength();
+  const std::string traj_path = (fs::path(run_dir) / "trajectory.txt").string();
+  const std::string kf_path = (fs::path(run_dir) / "keyframes.txt").string();
+  const Trajectory est = ReadTrajectory(traj_path);
+  Sim3 S = Sim3();
+  bool aligned = false;
+  if (est.size() == 0) {
+    m.notes.push_back(traj_path + ": no tracked frame");
+  } else {
+    m.ate_se3 = Ate(gt, est, AlignmentMode::kSE3, gt_path, traj_path, &m.notes, &S);
+    aligned = m.ate_se3.has_value();
+    if (aligned) m.aligned_trajectory = ApplyAlignment(S, est);
+    m.ate_sim3 = Ate(gt, est, AlignmentMode::kSim3, gt_path, traj_path, &m.notes);
+    RpeOptions ro;
+    ro.delta = options.rpe_delta_m;
+    ro.delta_unit = DeltaUnit::kMeters;
+    try {
+      const RpeResult r = ComputeRpe(gt, est, ro, gt_path, traj_path);
+      m.rpe_translation_m = r.translation;
+      m.rpe_rotation_deg = r.rotation_deg;
+    } catch (const InputError& e) {
+      m.notes.push_back("RPE per " + std::to_string(options.rpe_delta_m) + " m: " + e.message());
+    }
+  }
+  if (fs::is_regular_file(kf_path)) {
+    const Trajectory kfs = ReadTrajectory(kf_path);
+    if (kfs.size() > 0) {
+      m.ate_keyframes_se3 = Ate(gt, kfs, AlignmentMode::kSE3, gt_path, kf_path, &m.notes);
+      m.ate_keyframes_sim3 = Ate(gt, kfs, AlignmentMode::kSim3, gt_path, kf_path, &m.notes);
+    }
+  }
+
+  // The map, in the reference frame through the trajectory's SE(3) alignment.
+  const std::string map_path = (fs::path(run_dir) / "map.yaml").string();
+  const std::string gt_map_path = (fs::path(seq_dir) / "gt_map.yaml").string();
+  const bool have_gt_map = fs::is_regular_file(gt_map_path);
+  if (fs::is_regular_file(map_path) && aligned) {
+    const SlamMap map = ReadSlamMap(map_path);
+    std::vector<double> pos, ang;
+    if (have_gt_map) {
+      const GtMap truth = ReadGtMap(gt_map_path);
+      m.gt_markers = truth.markers.size();
+      for (const SlamMapMarker& e : map.markers) {
+        const auto t = std::find_if(truth.markers.begin(), truth.markers.end(), [&](const GtMarker& g) { return g.id == e.id; });
+        if (t == truth.markers.end()) {
+          m.notes.push_back("marker " + std::to_string(e.id) + " is mapped but not in gt_map.yaml");
+          continue;
+        }
+        const Pose3 T = S.Apply(e.T_w_m);
+        MarkerError me;
+        me.id = e.id;
+        me.position_m = (T.translation() - t->T_w_m.translation()).norm();
+        me.angle_deg = RotationDeg(T.linear().transpose() * t->T_w_m.linear());
+        me.normal_deg = std::acos(std::clamp(T.linear().col(2).dot(t->T_w_m.linear().col(2)), -1.0, 1.0)) * 180.0 / M_PI;
+        m.markers.push_back(me);
+        pos.push_back(me.position_m);
+        ang.push_back(me.angle_deg);
+      }
+      if (!pos.empty()) {
+        m.marker_position_m = ComputeStatistics(pos);
+        m.marker_angle_deg = ComputeStatistics(ang);
+      }
+    }
+    m.map_walls = map.walls.size();
+    if (!map.walls.empty()) {
+      std::vector<WallPlane> est_walls;
+      for (const WallPlane& w : map.walls) {
+        WallPlane a = w;
+        a.normal = S.rotation * w.normal;
+        a.centre = S * w.centre;
+        a.d = -a.normal.dot(a.centre);
+        est_walls.push_back(a);
+      }
+      if (have_gt_map) m.walls_truth = MatchWalls(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, options.walls);
+      const std::string lidar = (fs::path(seq_dir) / "lidar.pcd").string();
+      if (fs::is_regular_file(lidar)) {
+        m.walls_lidar = MatchWalls(LidarWallPlanes(lidar, options.planes, options.lidar_wall_sample_step_m), est_walls,
+                                   options.walls);
+      } else {
+        m.notes.push_back(lidar + ": missing, no LiDAR wall comparison");
+      }
+    } else {
+      m.notes.push_back("the map has no walls (baseline mode): no wall comparison");
+    }
+  } else if (!aligned) {
+    m.notes.push_back("no trajectory alignment: the map is not compared");
+  }
+  return m;
+}
+
+std::string FormatRunMetricsJson(const RunMetrics& m) {
+  nlohmann::json j;
+  j["version"] = 1;
+  j["sequence"] = m.sequence;
+  j["mode"] = m.mode;
+  j["run"] = m.run_dir;
+  j["complete"] = m.complete;
+  j["frames"] = m.frames;
+  j["tracked"] = m.tracked;
+  j["tracked_ratio"] = m.tracked_ratio;
+  j["path_length_m"] = m.path_length_m;
+  auto ate = [](const std::optional<AteFigures>& a) {
+    if (!a) return nlohmann::json(nullptr);
+    nlohmann::json o = StatsJson(a->stats);
+    o["scale"] = a->scale;
+    return o;
+  };
+  j["ate"] = {{"se3", ate(m.ate_se3)},
+              {"sim3", ate(m.ate_sim3)},
+              {"keyframes_se3", ate(m.ate_keyframes_se3)},
+              {"keyframes_sim3", ate(m.ate_keyframes_sim3)}};
+  if (m.ate_se3 && m.path_length_m > 0) j["ate"]["se3_percent_of_path"] = 100.0 * m.ate_se3->stats.rmse / m.path_length_m;
+  j["rpe_per_m"] = {{"translation_m", m.rpe_translation_m ? StatsJson(*m.rpe_translation_m) : nlohmann::json(nullptr)},
+                    {"rotation_deg", m.rpe_rotation_deg ? StatsJson(*m.rpe_rotation_deg) : nlohmann::json(nullptr)}};
+  nlohmann::json markers = nlohmann::json::array();
+  for (const MarkerError& e : m.markers) {
+    markers.push_back({{"id", e.id}, {"position_m", e.position_m}, {"angle_deg", e.angle_deg}, {"normal_deg", e.normal_deg}});
+  }
+  j["markers"] = {{"truth", m.gt_markers},
+                  {"mapped", m.markers.size()},
+                  {"position_m", m.marker_position_m ? StatsJson(*m.marker_position_m) : nlohmann::json(nullptr)},
+                  {"angle_deg", m.marker_angle_deg ? StatsJson(*m.marker_angle_deg) : nlohmann::json(nullptr)},
+                  {"each", markers}};
+  j["walls"] = {{"map", m.map_walls},
+                {"truth", m.walls_truth ? WallsJson(*m.walls_truth) : nlohmann::json(nullptr)},
+                {"lidar", m.walls_lidar ? WallsJson(*m.walls_lidar) : nlohmann::json(nullptr)}};
+  j["notes"] = m.notes;
+  return j.dump(1) + "\n";
+}
+
+std::string FormatRunMetricsText(const RunMetrics& m) {
+  char buf[512];
+  std::string out;
+  std::snprintf(buf, sizeof(buf), "%s (%s)%s: %zu frames, %zu tracked (%.1f %%), path %.2f m\n", m.sequence.c_str(),
+                m.mode.c_str(), m.complete ? "" : " [incomplete run]", m.frames, m.tracked, 100.0 * m.tracked_ratio,
+                m.path_length_m);
+  out += buf;
+  auto ate = [&](const char* what, const std::optional<AteFigures>& a, bool scale) {
+    if (!a) return;
+    std::snprintf(buf, sizeof(buf), "  ATE %-16s rmse %.4f m  std %.4f  median %.4f  max %.4f  (%zu poses)", what,
+                  a->stats.rmse, a->stats.std, a->stats.median, a->stats.max, a->stats.count);
+    out += buf;
+    if (scale) {
+      std::snprintf(buf, sizeof(buf), "  scale %.4f", a->scale);
+      out += buf;
+    }
+    if (m.path_length_m > 0) {
+      std::snprintf(buf, sizeof(buf), "  = %.2f %% of the path", 100.0 * a->stats.rmse / m.path_length_m);
+      out += buf;
+    }
+    out += "\n";
+  };
+  ate("SE(3)", m.ate_se3, false);
+  ate("Sim(3)", m.ate_sim3, true);
+  ate("keyframes SE(3)", m.ate_keyframes_se3, false);
+  ate("keyframes Sim(3)", m.ate_keyframes_sim3, true);
+  if (m.rpe_translation_m) {
+    std::snprintf(buf, sizeof(buf), "  RPE per m         rmse %.4f m  %.3f deg  (%zu pairs)\n", m.rpe_translation_m->rmse,
+                  m.rpe_rotation_deg->rmse, m.rpe_translation_m->count);
+    out += buf;
+  }
+  if (m.marker_position_m) {
+    std::snprintf(buf, sizeof(buf), "  markers %zu of %zu mapped: position median %.4f max %.4f m, angle median %.2f max %.2f deg\n",
+                  m.markers.size(), m.gt_markers, m.marker_position_m->median, m.marker_position_m->max,
+                  m.marker_angle_deg->median, m.marker_angle_deg->max);
+    out += buf;
+  }
+  auto walls = [&](const char* what, const std::optional<WallMetrics>& w) {
+    if (!w) return;
+    std::snprintf(buf, sizeof(buf), "  walls vs %-6s %zu matched of %zu (map %zu): median angle %s deg, offset %s m, rms %s m\n",
+                  what, w->matched.size(), w->reference_walls, w->estimated_walls,
+                  w->median_angle_deg ? std::to_string(*w->median_angle_deg).c_str() : "n/a",
+                  w->median_offset_m ? std::to_string(*w->median_offset_m).c_str() : "n/a",
+                  w->median_rms_m ? std::to_string(*w->median_rms_m).c_str() : "n/a");
+    out += buf;
+  };
+  walls("truth", m.walls_truth);
+  walls("LiDAR", m.walls_lidar);
+  for (const std::string& n : m.notes) out += "  note: " + n + "\n";
+  return out;
+}
+
+}  // namespace mhslam::eval

@@ -1,0 +1,86 @@
+// The evaluation of one SLAM run against its sequence (`mhslam eval SEQ OUT`):
+// trajectory (ATE with SE(3) and Sim(3) alignment over all tracked frames and over the
+// keyframes, RPE per metre, tracked ratio) and map (mapped markers; walls against the
+// exact truth of gt_map.yaml and against planes PCL extracts from the LiDAR
+// reference, when the run's map has walls), written as metrics.json.
+//
+// The run's map is brought into the reference frame by the SE(3) ATE alignment of its
+// trajectory: the SLAM claims metric scale, so no scale is taken out of the map error.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/trajectory.h"
+#include "eval/reference_walls.h"
+#include "eval/statistics.h"
+#include "eval/wall_metrics.h"
+
+namespace mhslam::eval {
+
+// What mhslam run's map.yaml holds that the evaluation compares: markers and walls.
+//   markers: - {id, size, observations, T_w_m: {position: [x, y, z], quaternion_xyzw: [...]}}
+//   walls:   - {id, plane: [nx, ny, nz, d], centre: [x, y, z], markers: [ids]}
+struct SlamMapMarker {
+  int id = 0;
+  double size = 0.0;
+  Pose3 T_w_m = Pose3::Identity();
+};
+struct SlamMap {
+  std::vector<SlamMapMarker> markers;
+  std::vector<WallPlane> walls;
+};
+// Throws InputError naming the file, line and key.
+SlamMap ReadSlamMap(const std::string& path);
+
+struct MarkerError {
+  int id = 0;
+  double position_m = 0.0;  // centre, after the alignment
+  double angle_deg = 0.0;   // full orientation difference
+  double normal_deg = 0.0;  // angle between the marker planes' normals
+};
+
+struct AteFigures {
+  ErrorStatistics stats;
+  double scale = 1.0;  // of the alignment (1 for SE(3))
+};
+
+struct RunMetricsOptions {
+  double rpe_delta_m = 1.0;              // RPE over pairs this far apart along the path
+  WallMatchOptions walls;
+  PlaneExtractionOptions planes;         // LiDAR reference extraction
+  double lidar_wall_sample_step_m = 0.1; // samples on each extracted wall's extent (for rms_m)
+};
+
+struct RunMetrics {
+  std::string sequence, mode, run_dir;
+  bool complete = true;
+  size_t frames = 0, tracked = 0;
+  double tracked_ratio = 0.0, path_length_m = 0.0;
+  std::optional<AteFigures> ate_se3, ate_sim3, ate_keyframes_se3, ate_keyframes_sim3;
+  std::optional<ErrorStatistics> rpe_translation_m, rpe_rotation_deg;
+  size_t gt_markers = 0;
+  std::vector<MarkerError> markers;
+  std::optional<ErrorStatistics> marker_position_m, marker_angle_deg;
+  size_t map_walls = 0;
+  std::optional<WallMetrics> walls_truth, walls_lidar;  // present when the map has walls
+  std::vector<std::string> notes;                       // what could not be computed, and why
+  Trajectory aligned_trajectory;  // the run's trajectory.txt through the SE(3) alignment (for plots)
+};
+
+// Throws InputError when SEQ lacks groundtruth.txt or OUT lacks trajectory.txt /
+// stats.json (naming the file); figures that cannot be computed (no tracked frame,
+// too short for the RPE delta) are left out with a note.
+RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const RunMetricsOptions& options = {});
+
+std::string FormatRunMetricsJson(const RunMetrics& m);
+std::string FormatRunMetricsText(const RunMetrics& m);
+
+// Walls of a LiDAR reference cloud as reference planes (vertical planes PCL extracts),
+// with samples on a `step` grid over each wall's extent.
+std::vector<WallPlane> LidarWallPlanes(const std::string& cloud_path, const PlaneExtractionOptions& options,
+                                       double step);
+
+}  // namespace mhslam::eval

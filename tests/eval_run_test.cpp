@@ -1,0 +1,210 @@
+// `mhslam eval SEQ OUT` on a run made from the exact truth with known perturbations:
+// the trajectory and map moved by a known rigid transform (the alignment must take it
+// out), one marker moved 2 cm, one wall turned 2 degrees and shifted 5 cm. The metrics
+// must recover exactly those errors, against gt_map.yaml and against the walls PCL
+// extracts from the rendered LiDAR cloud. Then Table II from two such runs.
+#include <cstdlib>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/trajectory_io.h"
+#include "eval/gt_map.h"
+#include "eval/run_metrics.h"
+#include "eval/tables.h"
+#include "synth/scene_io.h"
+#include "synth/sequence_writer.h"
+#include "tests/testing.h"
+
+namespace mhslam::eval {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Vec(const Eigen::Vector3d& v) {
+  char b[128];
+  std::snprintf(b, sizeof(b), "[%.12g, %.12g, %.12g]", v.x(), v.y(), v.z());
+  return b;
+}
+
+class EvalRun : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
+    const std::string text = ReadFile(scene_path);
+    synth::RenderSequenceOptions o;
+    o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_eval_30";
+    o.frames = 30;
+    o.spp = 1;
+    o.quiet = true;
+    synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
+    seq_ = new std::string(o.out_dir);
+  }
+  static void TearDownTestSuite() { delete seq_; }
+
+  // A run folder holding the truth moved by A (and the perturbations), mode `mode`,
+  // every pose's translation scaled by `stretch` about the first (an ATE to find).
+  std::string MakeRun(const std::string& name, const std::string& mode, double stretch) {
+    const std::string dir = tmp_.File(name);
+    fs::create_directories(dir);
+    const Trajectory gt = ReadTrajectory(*seq_ + "/groundtruth.txt");
+    Trajectory est, kfs;
+    for (size_t i = 0; i < gt.size(); ++i) {
+      Pose3 T = gt.pose(i);
+      T.translation() = gt.pose(0).translation() + stretch * (T.translation() - gt.pose(0).translation());
+      est.Append(gt.stamps[i], A_ * T);
+      if (i % 5 == 0) kfs.Append(gt.stamps[i], A_ * T);
+    }
+    WriteTrajectory(dir + "/trajectory.txt", est, TrajectoryFormat::kTum);
+    WriteTrajectory(dir + "/keyframes.txt", kfs, TrajectoryFormat::kTum);
+    WriteFileAtomic(dir + "/stats.json", "{\"mode\": \"" + mode + "\", \"complete\": true, \"totals\": {\"frames\": " +
+                                             std::to_string(gt.size()) + ", \"tracked\": " + std::to_string(gt.size()) +
+                                             "}}\n");
+    const GtMap truth = ReadGtMap(*seq_ + "/gt_map.yaml");
+    std::string map = "version: 1\nmarkers:\n";
+    for (const GtMarker& m : truth.markers) {
+      Pose3 T = A_ * m.T_w_m;
+      if (m.id == 3) T.translation() += A_.linear() * Eigen::Vector3d(0.0, 0.0, 0.02);  // 2 cm off its wall
+      const Eigen::Quaterniond q(T.linear());
+      char b[256];
+      std::snprintf(b, sizeof(b), "  - {id: %d, size: %.3f, T_w_m: {position: %s, quaternion_xyzw: [%.12g, %.12g, %.12g, %.12g]}}\n",
+                    m.id, m.size, Vec(T.translation()).c_str(), q.x(), q.y(), q.z(), q.w());
+      map += b;
+    }
+    map += "walls:\n";
+    for (const WallPlane& w : GtWallPlanes(truth)) {
+      if (w.id != "corridor/north" && w.id != "corridor/south") continue;
+      Eigen::Vector3d n = w.normal, c = w.centre;
+      if (w.id == "corridor/north") {  // turned 2 degrees about the vertical, shifted 5 cm along the normal
+        n = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()) * n;
+        c += 0.05 * w.normal;
+      }
+      const Eigen::Vector3d na = A_.linear() * n, ca = A_ * c;
+      char b[256];
+      std::snprintf(b, sizeof(b), "  - {id: %s, plane: [%.12g, %.12g, %.12g, %.12g], centre: %s}\n", w.id.c_str(), na.x(),
+                    na.y(), na.z(), -na.dot(ca), Vec(ca).c_str());
+      map += b;
+    }
+    WriteFileAtomic(dir + "/map.yaml", map);
+    return dir;
+  }
+
+  static std::string* seq_;
+  testing::TempDir tmp_;
+  const Pose3 A_ = [] {
+    Pose3 A = Pose3::Identity();
+    A.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()).toRotationMatrix();
+    A.translation() = Eigen::Vector3d(3.0, -2.0, 0.5);
+    return A;
+  }();
+};
+std::string* EvalRun::seq_ = nullptr;
+
+TEST_F(EvalRun, RecoversTheKnownTrajectoryMarkerAndWallErrors) {
+  const RunMetrics m = EvaluateRun(*seq_, MakeRun("exact", "semantic", 1.0));
+  EXPECT_EQ(m.sequence, "corridor_small_eval_30");
+  EXPECT_EQ(m.mode, "semantic");
+  EXPECT_DOUBLE_EQ(m.tracked_ratio, 1.0);
+  ASSERT_TRUE(m.ate_se3 && m.ate_sim3 && m.ate_keyframes_se3);
+  EXPECT_LT(m.ate_se3->stats.rmse, 1e-6);  // the alignment takes the rigid motion out
+  EXPECT_NEAR(m.ate_sim3->scale, 1.0, 1e-6);
+  EXPECT_LT(m.ate_keyframes_se3->stats.rmse, 1e-6);
+
+  // markers: the one moved 2 cm, the others exact
+  ASSERT_EQ(m.markers.size(), m.gt_markers);
+  for (const MarkerError& e : m.markers) {
+    EXPECT_NEAR(e.position_m, e.id == 3 ? 0.02 : 0.0, 1e-5) << e.id;
+    EXPECT_LT(e.angle_deg, 1e-3) << e.id;
+  }
+
+  // walls against the truth: both matched; the turned one 2 deg and 5 cm at its centre
+  ASSERT_TRUE(m.walls_truth.has_value());
+  ASSERT_EQ(m.walls_truth->matched.size(), 2u);
+  for (const WallError& e : m.walls_truth->matched) {
+    EXPECT_EQ(e.reference_id, e.estimate_id);
+    const bool turned = e.reference_id == "corridor/north";
+    EXPECT_NEAR(e.angle_deg, turned ? 2.0 : 0.0, 1e-4) << e.reference_id;
+    EXPECT_NEAR(e.offset_m, turned ? 0.05 : 0.0, 1e-4) << e.reference_id;
+    // rms over the 12 m wall: a 2 deg turn about the centre adds ~ L/sqrt(12) * tan(2 deg)
+    if (turned) {
+      EXPECT_GT(e.rms_m, 0.05);
+    }
+  }
+  EXPECT_NEAR(*m.walls_truth->precision, 1.0, 1e-12);
+
+  // against the LiDAR reference: the same two walls found, within the extraction's error
+  ASSERT_TRUE(m.walls_lidar.has_value());
+  EXPECT_GE(m.walls_lidar->matched.size(), 2u);
+  int found = 0;
+  for (const WallError& e : m.walls_lidar->matched) {
+    if (e.estimate_id == "corridor/south") {
+      ++found;
+      EXPECT_LT(e.angle_deg, 0.5);
+      EXPECT_LT(e.offset_m, 0.03);
+      EXPECT_LT(e.rms_m, 0.03);
+    } else if (e.estimate_id == "corridor/north") {
+      ++found;
+      EXPECT_NEAR(e.angle_deg, 2.0, 0.5);
+    }
+  }
+  EXPECT_EQ(found, 2);
+
+  // metrics.json carries the same figures
+  const auto j = nlohmann::json::parse(FormatRunMetricsJson(m));
+  EXPECT_EQ(j["markers"]["mapped"], m.markers.size());
+  EXPECT_EQ(j["walls"]["truth"]["matched"].size(), 2u);
+  EXPECT_LT(j["ate"]["se3"]["rmse"].get<double>(), 1e-6);
+}
+
+TEST_F(EvalRun, TableTwoBoldsTheLowerRmsePerSequence) {
+  const std::string a = MakeRun("base", "baseline", 1.1), b = MakeRun("sem", "semantic", 1.05);
+  for (const std::string& d : {a, b}) {
+    const RunMetrics m = EvaluateRun(*seq_, d);
+    WriteFileAtomic(d + "/metrics.json", FormatRunMetricsJson(m));
+    WriteTrajectory(d + "/trajectory_aligned.txt", m.aligned_trajectory, TrajectoryFormat::kTum);
+  }
+  // the plots of both runs (scripts/plot.py, Debian's matplotlib)
+  const std::string plots = tmp_.File("plots");
+  const std::string cmd = "/usr/bin/python3 " + std::string(MHSLAM_SOURCE_DIR) + "/scripts/plot.py " + *seq_ + " " + a +
+                          " " + b + " -o " + plots + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  for (const char* png : {"ate_over_time.png", "top_down.png", "rmse.png"}) {
+    EXPECT_GT(fs::file_size(plots + "/" + png), 10000u) << png;
+  }
+  const RunRow ra = ReadRunRow(a), rb = ReadRunRow(b);
+  ASSERT_TRUE(ra.rmse && rb.rmse);
+  EXPECT_GT(*ra.rmse, *rb.rmse);  // 10 % stretched vs 5 %
+  const std::string md = FormatAteTable({ra, rb}, TableFormat::kMarkdown);
+  char bold[64];
+  std::snprintf(bold, sizeof(bold), "**%.3f**", *rb.rmse);
+  EXPECT_NE(md.find(bold), std::string::npos) << md;
+  EXPECT_NE(md.find("UcoSLAM (baseline)"), std::string::npos);
+  EXPECT_LT(md.find("UcoSLAM (baseline)"), md.find("Semantic"));  // baseline column first
+  const std::string tex = FormatAteTable({rb, ra}, TableFormat::kLatex);
+  EXPECT_NE(tex.find("\\textbf{"), std::string::npos);
+  const std::string csv = FormatAteTable({ra, rb}, TableFormat::kCsv);
+  EXPECT_NE(csv.find("corridor_small_eval_30,semantic,1,"), std::string::npos) << csv;
+  // two seeds of one mode: mean +- std over the runs
+  const std::string seeds = FormatAteTable({ra, ra, rb}, TableFormat::kMarkdown);
+  EXPECT_NE(seeds.find(" ± "), std::string::npos) << seeds;
+}
+
+TEST_F(EvalRun, MissingFilesAreNamed) {
+  const std::string run = MakeRun("broken", "baseline", 1.0);
+  fs::remove(run + "/stats.json");
+  try {
+    EvaluateRun(*seq_, run);
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("stats.json"), std::string::npos) << e.what();
+  }
+  WriteFileAtomic(run + "/stats.json", "{\"mode\": 3}");
+  EXPECT_THROW(EvaluateRun(*seq_, run), InputError);
+  WriteFileAtomic(run + "/metrics.json", "{\"sequence\": \"x\"}");
+  EXPECT_THROW(ReadRunRow(run), InputError);
+}
+
+}  // namespace
+}  // namespace mhslam::eval
