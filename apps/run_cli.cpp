@@ -53,9 +53,9 @@ void AddRunCommand(CLI::App& app) {
     const slam::RunSummary s = slam::RunSlam(source.get(), a->options);
     std::fprintf(stderr,
                  "run: %zu frames (%zu skipped), %zu tracked (%.1f %%), %zu lost; %zu keyframes, %zu points, %zu "
-                 "markers; %.1f s (%.1f frames/s) -> %s\n",
+                 "markers, %zu walls; %.1f s (%.1f frames/s) -> %s\n",
                  s.frames, s.skipped, s.tracked, 100.0 * s.TrackedRatio(), s.lost, s.keyframes, s.points, s.markers,
-                 s.seconds, s.fps, a->options.out_dir.c_str());
+                 s.walls, s.seconds, s.fps, a->options.out_dir.c_str());
   });
 }
 

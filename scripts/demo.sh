@@ -69,12 +69,14 @@ echo "Rendered scenes/corridor_small.yaml (90 frames) into $out/corridor_small; 
 # The SLAM (baseline mode) on a small rendered scene, evaluated against its ground truth.
 "$mhslam" render scenes/marker_wall_small.yaml -o "$out/marker_wall_small" --spp 1 --quiet
 "$mhslam" run "$out/marker_wall_small" --mode baseline -o "$out/marker_wall_small-base" --quiet
+"$mhslam" run "$out/marker_wall_small" --mode semantic -o "$out/marker_wall_small-sem" --quiet
 echo
-echo "SLAM (baseline mode) on scenes/marker_wall_small.yaml, evaluated against the exact ground truth:"
+echo "SLAM on scenes/marker_wall_small.yaml, both modes, evaluated against the exact ground truth:"
 "$mhslam" eval "$out/marker_wall_small" "$out/marker_wall_small-base"
+"$mhslam" eval "$out/marker_wall_small" "$out/marker_wall_small-sem"
 echo
 echo "Table II form (ATE, metres; the lower RMSE in bold):"
-"$mhslam" eval table "$out/marker_wall_small-base" --format md | tee "$out/ate.md"
-/usr/bin/python3 scripts/plot.py "$out/marker_wall_small" "$out/marker_wall_small-base" -o "$out/plots"
-echo "(semantic mode lands with its issue)"
+"$mhslam" eval table "$out/marker_wall_small-base" "$out/marker_wall_small-sem" --format md | tee "$out/ate.md"
+/usr/bin/python3 scripts/plot.py "$out/marker_wall_small" "$out/marker_wall_small-base" "$out/marker_wall_small-sem" \
+  -o "$out/plots"
 echo "demo: results in $out" >&2

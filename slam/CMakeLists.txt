@@ -17,7 +17,8 @@ add_library(mhslam_slam
   sequence.cpp
   sources.cpp
   system.cpp
-  undistort.cpp)
+  undistort.cpp
+  walls.cpp)
 add_library(mhslam::slam ALIAS mhslam_slam)
 target_link_libraries(mhslam_slam
   PUBLIC mhslam_core opencv_core

@@ -114,4 +114,36 @@ bool MarkerReprojectionCost::Evaluate(double const* const* parameters, double* r
   return true;
 }
 
+bool MarkerOnWallCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Pose3 T = ParamsToPose(parameters[0]);
+  const Eigen::Vector3d n(parameters[1][0], parameters[1][1], parameters[1][2]);
+  const double d = parameters[2][0];
+  const Eigen::Matrix3d& R = T.linear();
+  const Eigen::Vector3d& t = T.translation();
+  const Eigen::Vector3d a = R.transpose() * n;
+  residuals[0] = a.x() * inv_sa_;
+  residuals[1] = a.y() * inv_sa_;
+  residuals[2] = (n.dot(t) + d) * inv_sd_;
+  if (!jacobians) return true;
+  if (jacobians[0]) {  // left perturbation [rho, phi] of T_w_m
+    Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.setZero();
+    const Eigen::Matrix3d da_dphi = R.transpose() * Skew(n);
+    J.block<2, 3>(0, 3) = da_dphi.topRows<2>() * inv_sa_;
+    J.block<1, 3>(2, 0) = n.transpose() * inv_sd_;
+    J.block<1, 3>(2, 3) = t.cross(n).transpose() * inv_sd_;
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[1]);
+    J.topRows<2>() = R.transpose().topRows<2>() * inv_sa_;
+    J.row(2) = t.transpose() * inv_sd_;
+  }
+  if (jacobians[2]) {
+    jacobians[2][0] = 0.0;
+    jacobians[2][1] = 0.0;
+    jacobians[2][2] = inv_sd_;
+  }
+  return true;
+}
+
 }  // namespace mhslam::slam

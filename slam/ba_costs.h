@@ -52,4 +52,21 @@ class MarkerReprojectionCost : public ceres::SizedCostFunction<8, 7, 7> {
   double inv_sigma_, fx_, fy_, cx_, cy_;
 };
 
+// Marker-to-wall factor (paper eq. 2): a marker lies on its wall. The wall's normal
+// expressed in the marker frame must be the marker's z axis, and the marker's centre
+// must be on the plane: residual 3 = [(R_w_m^T n).x / sa, (R_w_m^T n).y / sa,
+// (n . t_w_m + d) / sd]. The first two are the sines of the paper's azimuth and
+// elevation differences in the marker frame (without their singularity at the poles);
+// the third is its perpendicular distance.
+// Blocks: T_w_m (7), wall normal n (3, unit: ceres::SphereManifold<3>), wall d (1).
+class MarkerOnWallCost : public ceres::SizedCostFunction<3, 7, 3, 1> {
+ public:
+  MarkerOnWallCost(double sigma_angle_rad, double sigma_offset_m)
+      : inv_sa_(1.0 / sigma_angle_rad), inv_sd_(1.0 / sigma_offset_m) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double inv_sa_, inv_sd_;
+};
+
 }  // namespace mhslam::slam

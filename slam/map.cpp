@@ -70,6 +70,13 @@ const MapMarker* Map::FindMarker(int id) const {
   return it == markers_.end() ? nullptr : &it->second;
 }
 
+int Map::WallOfMarker(int marker_id) const {
+  for (const MapWall& w : walls_) {
+    if (std::find(w.markers.begin(), w.markers.end(), marker_id) != w.markers.end()) return w.id;
+  }
+  return -1;
+}
+
 int Map::CountGoodPoints() const {
   int n = 0;
   for (const auto& p : points_) n += p->bad ? 0 : 1;

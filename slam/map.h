@@ -59,6 +59,16 @@ struct MapMarker {
   std::array<Eigen::Vector3d, 4> CornersWorld() const;
 };
 
+// A wall of the semantic layer: the plane n.x + d = 0 (n unit, pointing into the room,
+// as the markers' z axes do) on which its markers lie.
+struct MapWall {
+  int id = -1;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitX();
+  double d = 0.0;
+  std::vector<int> markers;  // marker ids
+  int room = -1;             // room id of the dictionary, -1 without one
+};
+
 // Marker corners in the marker frame (x right, y up, z out of the wall), ArUco order,
 // the object points OpenCV's IPPE_SQUARE expects.
 std::array<Eigen::Vector3d, 4> MarkerCorners(double size);
@@ -79,6 +89,10 @@ class Map {
   std::map<int, MapMarker>& markers() { return markers_; }
   const std::map<int, MapMarker>& markers() const { return markers_; }
   const MapMarker* FindMarker(int id) const;
+  std::vector<MapWall>& walls() { return walls_; }
+  const std::vector<MapWall>& walls() const { return walls_; }
+  // The wall a marker belongs to, -1 if none.
+  int WallOfMarker(int marker_id) const;
 
   // Observation bookkeeping (both directions).
   void AddObservation(int point, int keyframe, int keypoint);
@@ -93,6 +107,7 @@ class Map {
   std::vector<std::unique_ptr<KeyFrame>> keyframes_;
   std::vector<std::unique_ptr<MapPoint>> points_;
   std::map<int, MapMarker> markers_;
+  std::vector<MapWall> walls_;
 };
 
 }  // namespace mhslam::slam

@@ -1,5 +1,7 @@
 #include "slam/optimizer.h"
 
+#include <ceres/sphere_manifold.h>
+
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -123,7 +125,18 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
   // Parameter storage: one array for poses and markers, one for points, so the
   // blocks' addresses (by which Ceres orders each elimination group) follow the ids
   // and two runs eliminate in the same order (bit-identical results).
-  std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size());
+  // Walls of the local markers (semantic layer), and their markers outside the window.
+  std::vector<int> walls;
+  size_t outer_markers = 0;
+  if (options.walls) {
+    for (const MapWall& w : map->walls()) {
+      if (std::none_of(w.markers.begin(), w.markers.end(), [&](int id) { return markers.count(id) > 0; })) continue;
+      walls.push_back(w.id);
+      for (int id : w.markers) outer_markers += markers.count(id) || !options.wall_outer_anchors ? 0 : 1;
+    }
+  }
+  std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size() + outer_markers +
+                                                  walls.size());
   std::vector<std::array<double, 3>> point_storage(points.size());
   size_t next_pose = 0, next_point = 0;
   std::map<int, double*> kf_params, mk_params, pt_params;
@@ -195,6 +208,39 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
       problem.AddResidualBlock(cost, &marker_loss, pose_block(o.keyframe), P);
     }
   }
+  // The walls, tied to every marker they hold (in the same storage: see above).
+  ceres::SphereManifold<3> sphere;
+  ceres::HuberLoss wall_loss(std::sqrt(options.wall_chi2));
+  std::vector<double*> wall_params;
+  for (int wid : walls) {
+    const MapWall& w = map->walls()[static_cast<size_t>(wid)];
+    double* W = pose_storage[next_pose++].data();  // normal (3) and d (1)
+    wall_params.push_back(W);
+    W[0] = w.normal.x(), W[1] = w.normal.y(), W[2] = w.normal.z(), W[3] = w.d;
+    problem.AddParameterBlock(W, 3, &sphere);
+    problem.AddParameterBlock(W + 3, 1);
+    ordering->AddElementToGroup(W, 1);
+    ordering->AddElementToGroup(W + 3, 1);
+    for (int id : w.markers) {
+      const MapMarker* mm = map->FindMarker(id);
+      if (!mm || !mm->valid) continue;
+      double* P = nullptr;
+      if (markers.count(id)) {
+        P = mk_params[id];
+      } else if (options.wall_outer_anchors) {  // a marker of the wall outside the window, held fixed
+        P = pose_storage[next_pose++].data();
+        PoseToParams(mm->T_w_m, P);
+        problem.AddParameterBlock(P, 7, &manifold);
+        problem.SetParameterBlockConstant(P);
+      } else {
+        continue;
+      }
+      auto* cost = new MarkerOnWallCost(options.wall_sigma_angle_deg * M_PI / 180.0, options.wall_sigma_offset_m);
+      problem.AddResidualBlock(cost, &wall_loss, P, W, W + 3);
+      ++stats.wall_factors;
+    }
+  }
+  stats.walls = static_cast<int>(walls.size());
   for (auto& [k, params] : kf_params) ordering->AddElementToGroup(params, 1);
   stats.local_keyframes = static_cast<int>(local.size());
   stats.fixed_keyframes = static_cast<int>(fixed.size());
@@ -233,6 +279,12 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     if (local.count(k)) map->keyframe(k).T_c_w = ParamsToPose(params);
   }
   for (int m : markers) map->markers()[m].T_w_m = ParamsToPose(mk_params[m]);
+  for (size_t i = 0; i < walls.size(); ++i) {
+    MapWall& w = map->walls()[static_cast<size_t>(walls[i])];
+    const double* W = wall_params[i];
+    w.normal = Eigen::Vector3d(W[0], W[1], W[2]).normalized();
+    w.d = W[3];
+  }
   for (int p : points) {
     const double* X = pt_params[p];
     map->point(p).position = Eigen::Vector3d(X[0], X[1], X[2]);

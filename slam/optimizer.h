@@ -40,6 +40,17 @@ struct LocalBaOptions {
   int markers_for_full_weight = 5;
   double chi2 = 5.991;           // point outlier threshold (2 DoF)
   double marker_chi2 = 15.51;    // marker outlier threshold (8 DoF)
+  // Semantic layer: the walls of the local markers join the adjustment, each tied to
+  // all its markers by marker-to-wall factors (markers outside the window held fixed).
+  bool walls = false;
+  double wall_sigma_angle_deg = 1.0;
+  double wall_sigma_offset_m = 0.01;
+  double wall_chi2 = 7.815;      // Huber threshold of a marker-to-wall factor (3 DoF)
+  // Also tie the wall to its markers outside the window, held fixed. Off by default:
+  // with the older keyframes fixed, a drifted map cannot give way, and a far marker's
+  // factor bends the window instead (corridor_small: ATE 0.10 -> 1.5 m); long-range
+  // wall constraints belong to a global optimisation.
+  bool wall_outer_anchors = false;
 };
 
 // Inverse variance of one marker corner in a view with `markers` markers whose point
@@ -50,6 +61,7 @@ double MarkerCornerWeight(const LocalBaOptions& options, double point_weight, in
 struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
   int observations = 0, outliers_removed = 0;
+  int walls = 0, wall_factors = 0;
   double seconds = 0.0;
 };
 

@@ -112,7 +112,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   std::string y = "# mhslam map (" + std::string(SlamModeName(opt.mode)) + " mode); poses T_w_x, world = first keyframe's camera\n";
   y += "version: 1\nsource: \"" + source.name() + "\"\nmode: " + SlamModeName(opt.mode) + "\n";
   y += "counts: {keyframes: " + std::to_string(summary.keyframes) + ", points: " + std::to_string(summary.points) +
-       ", markers: " + std::to_string(summary.markers) + ", walls: 0, rooms: 0}\n";
+       ", markers: " + std::to_string(summary.markers) + ", walls: " + std::to_string(summary.walls) + ", rooms: 0}\n";
   y += "keyframes:\n";
   for (int k = 0; k < map.num_keyframes(); ++k) {
     const KeyFrame& kf = map.keyframe(k);
@@ -128,7 +128,30 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
     AppendDouble(&y, m.size);
     y += ", observations: " + std::to_string(m.observations.size()) + ", T_w_m: " + FormatPoseYaml(m.T_w_m) + "}\n";
   }
-  y += "walls: []\nrooms: []\n";
+  y += summary.walls ? "walls:\n" : "walls: []\n";
+  for (const MapWall& w : map.walls()) {
+    if (w.markers.empty()) continue;
+    // centre: the mean of its markers' centres, on the plane
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int id : w.markers) c += map.FindMarker(id)->T_w_m.translation();
+    c /= static_cast<double>(w.markers.size());
+    c -= (w.normal.dot(c) + w.d) * w.normal;
+    y += "  - {id: " + std::to_string(w.id) + ", plane: [";
+    for (int i = 0; i < 3; ++i) {
+      AppendDouble(&y, w.normal[i]);
+      y += ", ";
+    }
+    AppendDouble(&y, w.d);
+    y += "], centre: [";
+    for (int i = 0; i < 3; ++i) {
+      AppendDouble(&y, c[i]);
+      y += i < 2 ? ", " : "";
+    }
+    y += "], room: " + std::to_string(w.room) + ", markers: [";
+    for (size_t i = 0; i < w.markers.size(); ++i) y += (i ? ", " : "") + std::to_string(w.markers[i]);
+    y += "]}\n";
+  }
+  y += "rooms: []\n";
   y += "edges:\n  covisibility:\n";
   for (int k = 0; k < map.num_keyframes(); ++k) {
     for (const auto& [other, w] : map.keyframe(k).covisible) {
@@ -173,7 +196,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   j["markers_used"] = opt.use_markers;
   j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
                  {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
-                 {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers},
+                 {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls},
                  {"seconds", summary.seconds}, {"fps", summary.fps}};
   nlohmann::json frames = nlohmann::json::array();
   std::vector<double> per_stage[6];
@@ -198,6 +221,8 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                                                                {"markers", r.ba.markers},
                                                                {"observations", r.ba.observations},
                                                                {"outliers_removed", r.ba.outliers_removed},
+                                                               {"walls", r.ba.walls},
+                                                               {"wall_factors", r.ba.wall_factors},
                                                                {"ms", r.ba.seconds * 1e3}}
                                               : nlohmann::json()},
                       {"ms", {{"load", t.load_s * 1e3},
@@ -241,16 +266,18 @@ SlamMode ParseSlamMode(const std::string& name) {
 const char* SlamModeName(SlamMode mode) { return mode == SlamMode::kBaseline ? "baseline" : "semantic"; }
 
 RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
+  SlamOptions slam_options = options.slam;
   if (options.mode == SlamMode::kSemantic) {
-    throw InputError("--mode semantic: the semantic layer (walls, rooms) is not built yet; use --mode baseline");
+    slam_options.semantic = true;
+    slam_options.rooms = source->rooms();
   }
-  options.slam.Check();
+  slam_options.Check();
   const CameraCalibration& calib = source->calibration();
   calib.Check(source->name());
   std::filesystem::create_directories(options.out_dir);
 
-  Frontend frontend(calib, options.slam.orb, options.slam.markers, options.use_markers);
-  System system(calib, options.slam);
+  Frontend frontend(calib, slam_options.orb, slam_options.markers, options.use_markers);
+  System system(calib, slam_options);
   const size_t total = options.max_frames ? std::min(options.max_frames, source->size()) : source->size();
   Progress progress("run", total, options.quiet);
   RunSummary summary;
@@ -287,6 +314,8 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     summary.points = static_cast<size_t>(system.map().CountGoodPoints());
     summary.markers = 0;
     for (const auto& [id, m] : system.map().markers()) summary.markers += m.valid ? 1 : 0;
+    summary.walls = 0;
+    for (const MapWall& w : system.map().walls()) summary.walls += w.markers.empty() ? 0 : 1;
     WriteOutputs(options, *source, system, times, summary, complete);
   };
 

@@ -71,6 +71,7 @@ void SlamOptions::Check() const {
   if (min_inliers < 6) throw InputError("min_inliers must be >= 6");
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
+  walls.Check();
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }
@@ -107,7 +108,12 @@ struct System::Impl {
   int tag = 0;
 
   Impl(const CameraCalibration& c, const SlamOptions& o)
-      : calib(c), opt(o), cam(c), pyramid(o.orb.levels, o.orb.scale) {}
+      : calib(c), opt(o), cam(c), pyramid(o.orb.levels, o.orb.scale), ba_options(o.ba) {
+    ba_options.walls = o.semantic;
+    ba_options.wall_sigma_angle_deg = o.walls.sigma_angle_deg;
+    ba_options.wall_sigma_offset_m = o.walls.sigma_offset_m;
+  }
+  LocalBaOptions ba_options;  // opt.ba with the semantic layer's walls on or off
 
   // ------------------------------------------------------------------ helpers
   int NextTag() { return ++tag; }
@@ -1019,7 +1025,8 @@ struct System::Impl {
     map.UpdateCovisibility(kf_id);
     Fuse(kf_id);
     map.UpdateCovisibility(kf_id);
-    if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, opt.ba);
+    if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
+    if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
     last_matches.clear();
     for (int p : map.keyframe(kf_id).point_of) {
       if (p >= 0 && !map.point(p).bad) last_matches.push_back(p);

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <random>
 
+#include <ceres/ceres.h>
+#include <ceres/sphere_manifold.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -11,6 +13,7 @@
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "eval/pose_error.h"
+#include "eval/run_metrics.h"
 #include "slam/ba_costs.h"
 #include "slam/map.h"
 #include "slam/optimizer.h"
@@ -104,6 +107,106 @@ TEST(BaCosts, MarkerReprojectionJacobiansMatchNumeric) {
   std::vector<double*> blocks{pose, marker};
   EXPECT_THAT(AnalyticTangent(cost, blocks, 0, true), IsNearMatrix(NumericJacobian(cost, blocks, 0, true), 1e-4));
   EXPECT_THAT(AnalyticTangent(cost, blocks, 1, true), IsNearMatrix(NumericJacobian(cost, blocks, 1, true), 1e-4));
+}
+
+TEST(BaCosts, MarkerOnWallJacobiansMatchNumeric) {
+  double marker[7], normal[3], d[1] = {-2.1};
+  Pose3 T_w_m = SomePose(0.3, -0.2, 0.4);
+  T_w_m.translation() = Eigen::Vector3d(1.0, -0.5, 2.2);
+  PoseToParams(T_w_m, marker);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.1, -0.2, 0.97).normalized();
+  std::copy(n.data(), n.data() + 3, normal);
+  const MarkerOnWallCost cost(0.02, 0.01);
+  std::vector<double*> blocks{marker, normal, d};
+  for (size_t b = 0; b < 3; ++b) {
+    EXPECT_THAT(AnalyticTangent(cost, blocks, b, b == 0), IsNearMatrix(NumericJacobian(cost, blocks, b, b == 0), 1e-4)) << b;
+  }
+  // a marker on its wall has zero residual
+  Pose3 on = Pose3::Identity();
+  on.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix();
+  on.translation() = -d[0] * n + Eigen::Vector3d(0.3, 0.1, 0.0).cross(n);
+  PoseToParams(on, marker);
+  double r[3];
+  cost.Evaluate(blocks.data(), r, nullptr);
+  EXPECT_LT(Eigen::Vector3d(r[0], r[1], r[2]).norm(), 1e-9);
+}
+
+// Five markers on one wall seen by three fixed cameras with noisy corners: with the
+// marker-to-wall factors their planes agree (as one wall) far better than without.
+TEST(BaCosts, NoisyMarkersOnOneWallBecomeCoplanar) {
+  std::normal_distribution<double> px(0.0, 0.6);
+  const Eigen::Vector3d n_true(0.0, -1.0, 0.0);  // wall y = 3, normal towards the cameras
+  const double d_true = 3.0;
+  std::vector<Pose3> markers_true;
+  for (int i = 0; i < 5; ++i) {
+    Pose3 T = Pose3::Identity();
+    T.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // z = -y (out of the wall), x along it
+    T.translation() = Eigen::Vector3d(-1.0 + 0.5 * i, 3.0, 1.2 + 0.05 * i);
+    markers_true.push_back(T);
+  }
+  std::vector<Pose3> cams;
+  for (double x : {-0.6, 0.0, 0.6}) {
+    Pose3 T_w_c = Pose3::Identity();
+    T_w_c.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // camera z along world +y
+    T_w_c.translation() = Eigen::Vector3d(x, 0.8, 1.3);
+    cams.push_back(T_w_c.inverse());
+  }
+  const PinholeCamera cam(CameraCalibration{});
+  auto solve = [&](bool walls) {
+    std::mt19937 noise(5);
+    ceres::Problem::Options popts;
+    popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(popts);
+    PoseManifold manifold;
+    ceres::SphereManifold<3> sphere;
+    std::vector<std::array<double, 7>> cam_p(cams.size()), mk_p(markers_true.size());
+    for (size_t c = 0; c < cams.size(); ++c) {
+      PoseToParams(cams[c], cam_p[c].data());
+      problem.AddParameterBlock(cam_p[c].data(), 7, &manifold);
+      problem.SetParameterBlockConstant(cam_p[c].data());
+    }
+    double wall[4] = {0.05, -1.0, 0.03, 2.9};
+    Eigen::Map<Eigen::Vector3d>(wall).normalize();
+    for (size_t m = 0; m < markers_true.size(); ++m) {
+      Pose3 start = markers_true[m];
+      start.translation() += Eigen::Vector3d(0.0, 0.03, 0.0);
+      PoseToParams(start, mk_p[m].data());
+      problem.AddParameterBlock(mk_p[m].data(), 7, &manifold);
+      for (size_t c = 0; c < cams.size(); ++c) {
+        std::array<Eigen::Vector2d, 4> obs;
+        const auto corners = MarkerCorners(0.17);
+        for (size_t k = 0; k < 4; ++k) {
+          obs[k] = cam.Project(cams[c] * (markers_true[m] * corners[k])) + Eigen::Vector2d(px(noise), px(noise));
+        }
+        problem.AddResidualBlock(new MarkerReprojectionCost(obs, 0.17, 0.6, cam.fx, cam.fy, cam.cx, cam.cy), nullptr,
+                                 cam_p[c].data(), mk_p[m].data());
+      }
+      if (walls) {
+        problem.AddResidualBlock(new MarkerOnWallCost(M_PI / 180.0, 0.01), nullptr, mk_p[m].data(), wall, wall + 3);
+      }
+    }
+    if (walls) problem.SetManifold(wall, &sphere);
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 50;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    // spread of the markers' normals and of their centres' offsets from the true wall
+    double angle = 0.0, offset = 0.0;
+    for (const auto& p : mk_p) {
+      const Pose3 T = ParamsToPose(p.data());
+      angle = std::max(angle, std::acos(std::clamp(T.linear().col(2).dot(n_true), -1.0, 1.0)) * 180.0 / M_PI);
+      offset = std::max(offset, std::abs(n_true.dot(T.translation()) + d_true));
+    }
+    return std::make_pair(angle, offset);
+  };
+  const auto [angle0, offset0] = solve(false);
+  const auto [angle1, offset1] = solve(true);
+  RecordProperty("max_normal_deg_without", std::to_string(angle0));
+  RecordProperty("max_normal_deg_with", std::to_string(angle1));
+  EXPECT_GT(angle0, 0.5);              // the corners' noise tilts single markers
+  EXPECT_LT(angle1, 0.5 * angle0);     // one wall: their normals agree
+  EXPECT_LT(offset1, offset0 + 1e-3);  // and their centres are no farther off the wall
 }
 
 TEST(Se3, ExpLogRoundTripAndManifoldMinusInvertsPlus) {
@@ -214,11 +317,12 @@ struct CutResult {
   double path = 0.0;
 };
 
-CutResult RunCut(const std::string& seq, const std::string& out, bool markers) {
+CutResult RunCut(const std::string& seq, const std::string& out, bool markers, SlamMode mode = SlamMode::kBaseline) {
   RunOptions o;
   o.out_dir = out;
   o.quiet = true;
   o.use_markers = markers;
+  o.mode = mode;
   auto source = OpenSequenceFolder(seq);
   CutResult r;
   r.summary = RunSlam(source.get(), o);
@@ -245,6 +349,53 @@ TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
 }
 
 // Keypoints only, on the first 4 s (walking down the corridor): a two-view start.
+// Semantic mode against baseline on the same frames: walls found from the markers and
+// the room dictionary, none invented, close to the true walls; the trajectory no worse
+// than the baseline's by more than `margin` (fraction) + 5 mm.
+struct SemanticBounds {
+  size_t min_walls = 1;
+  double margin = 0.02;           // semantic ATE <= (1 + margin) baseline ATE + 5 mm
+  double max_angle_deg = 1.5;     // median wall normal error (at 1 sample a pixel)
+  double max_offset_m = 0.03;     // median wall offset
+};
+
+void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, const std::string& sem_out,
+                         const SemanticBounds& b) {
+  const CutResult base = RunCut(seq, base_out, true, SlamMode::kBaseline);
+  const CutResult sem = RunCut(seq, sem_out, true, SlamMode::kSemantic);
+  ::testing::Test::RecordProperty("ate_baseline", std::to_string(base.se3.stats.rmse));
+  ::testing::Test::RecordProperty("ate_semantic", std::to_string(sem.se3.stats.rmse));
+  EXPECT_LE(sem.se3.stats.rmse, (1.0 + b.margin) * base.se3.stats.rmse + 0.005) << "baseline " << base.se3.stats.rmse;
+  EXPECT_GE(sem.summary.walls, b.min_walls);
+  EXPECT_EQ(base.summary.walls, 0u);  // the same code path with the semantic layer off
+  const eval::RunMetrics m = eval::EvaluateRun(seq, sem_out);
+  ASSERT_TRUE(m.walls_truth.has_value());
+  ::testing::Test::RecordProperty("wall_median_angle_deg", std::to_string(*m.walls_truth->median_angle_deg));
+  ::testing::Test::RecordProperty("wall_median_offset_m", std::to_string(*m.walls_truth->median_offset_m));
+  EXPECT_DOUBLE_EQ(*m.walls_truth->precision, 1.0);  // every wall of the map is a true wall
+  EXPECT_LE(*m.walls_truth->median_angle_deg, b.max_angle_deg);
+  EXPECT_LE(*m.walls_truth->median_offset_m, b.max_offset_m);
+  ASSERT_TRUE(m.walls_lidar.has_value());
+  EXPECT_EQ(m.walls_lidar->matched.size(), m.walls_truth->matched.size());
+}
+
+// All eight markers of the marker wall on one wall: coplanar, the camera steadier.
+TEST_F(SlamRun, SemanticMarkerWallFindsItsWall) {
+  ExpectSemanticHelps(seq_, tmp_->File("mw_base"), tmp_->File("mw_sem"), SemanticBounds{});
+}
+
+// The corridor's two labelled walls (and the unlabelled end wall). Its single runs are
+// dominated by where tracking is lost and how it resumes (one wrong relocalisation
+// costs more than the walls gain), so the margin here is wide: that semantic mode
+// does better on the mean over seeds is the suite's claim, not this test's.
+TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
+  SemanticBounds b;
+  b.min_walls = 2;
+  b.margin = 1.0;
+  b.max_angle_deg = 2.5;
+  ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);
+}
+
 TEST_F(SlamRun, CorridorKeypointsOnlyTracksUpToScale) {
   const std::string seq = Corridor(4.0);
   const CutResult r = RunCut(seq, tmp_->File("corridor_kp"), false);

@@ -1,0 +1,110 @@
+#include "slam/walls.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace mhslam::slam {
+namespace {
+
+int RoomOfMarker(const std::optional<RoomDictionary>& rooms, int marker) {
+  if (!rooms) return -1;
+  for (const RoomEntry& r : rooms->rooms) {
+    if (std::find(r.markers.begin(), r.markers.end(), marker) != r.markers.end()) return r.id;
+  }
+  return -1;
+}
+
+bool Agrees(const MapWall& w, const MapMarker& m, double angle_deg, double offset_m) {
+  const Eigen::Vector3d n = m.T_w_m.linear().col(2);
+  const double cos_angle = std::clamp(n.dot(w.normal), -1.0, 1.0);
+  return std::acos(cos_angle) <= angle_deg * M_PI / 180.0 &&
+         std::abs(w.normal.dot(m.T_w_m.translation()) + w.d) <= offset_m;
+}
+
+}  // namespace
+
+void WallOptions::Check() const {
+  if (!(max_angle_deg > 0.0 && max_angle_deg < 90.0)) throw InputError("wall max_angle_deg must be in (0, 90)");
+  if (!(max_offset_m > 0.0) || !(max_gap_m > 0.0)) throw InputError("wall max_offset_m and max_gap_m must be > 0");
+  if (!(sigma_angle_deg > 0.0) || !(sigma_offset_m > 0.0)) throw InputError("wall sigmas must be > 0");
+}
+
+bool FitWall(const Map& map, MapWall* w) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (int id : w->markers) {
+    const MapMarker* m = map.FindMarker(id);
+    if (!m || !m->valid) continue;
+    n += m->T_w_m.linear().col(2);
+    c += m->T_w_m.translation();
+    ++count;
+  }
+  if (count == 0 || n.norm() < 1e-9) return false;
+  w->normal = n.normalized();
+  w->d = -w->normal.dot(c / count);
+  return true;
+}
+
+int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const WallOptions& o) {
+  std::vector<MapWall>& walls = map->walls();
+  int changed = 0;
+  // Markers that drifted off their wall leave it (the wall is refitted to the rest).
+  for (MapWall& w : walls) {
+    const size_t before = w.markers.size();
+    w.markers.erase(std::remove_if(w.markers.begin(), w.markers.end(),
+                                   [&](int id) {
+                                     const MapMarker* m = map->FindMarker(id);
+                                     return !m || !m->valid ||
+                                            (w.markers.size() > 1 && !Agrees(w, *m, 2.0 * o.max_angle_deg, 2.0 * o.max_offset_m));
+                                   }),
+                    w.markers.end());
+    if (w.markers.size() != before) {
+      ++changed;
+      FitWall(*map, &w);
+    }
+  }
+  for (auto& [id, m] : map->markers()) {
+    if (!m.valid || map->WallOfMarker(id) >= 0) continue;
+    const int room = RoomOfMarker(rooms, id);
+    MapWall* best = nullptr;
+    double best_offset = 1e300;
+    for (MapWall& w : walls) {
+      if (w.markers.empty()) continue;
+      if (rooms && w.room != room) continue;  // the dictionary says which room a marker is in
+      if (!Agrees(w, m, o.max_angle_deg, o.max_offset_m)) continue;
+      if (!rooms) {
+        bool near = false;
+        for (int other : w.markers) {
+          const MapMarker* om = map->FindMarker(other);
+          near = near || (om && (om->T_w_m.translation() - m.T_w_m.translation()).norm() <= o.max_gap_m);
+        }
+        if (!near) continue;
+      }
+      const double offset = std::abs(w.normal.dot(m.T_w_m.translation()) + w.d);
+      if (offset < best_offset) {
+        best_offset = offset;
+        best = &w;
+      }
+    }
+    if (!best) {
+      // reuse an emptied wall's slot before growing the list
+      auto empty = std::find_if(walls.begin(), walls.end(), [](const MapWall& w) { return w.markers.empty(); });
+      if (empty == walls.end()) {
+        walls.push_back(MapWall{});
+        walls.back().id = static_cast<int>(walls.size()) - 1;
+        empty = walls.end() - 1;
+      }
+      best = &*empty;
+      best->room = room;
+    }
+    best->markers.push_back(id);
+    std::sort(best->markers.begin(), best->markers.end());
+    FitWall(*map, best);
+    ++changed;
+  }
+  return changed;
+}
+
+}  // namespace mhslam::slam

@@ -1,0 +1,38 @@
+// Walls of the semantic layer from the mapped markers (paper III-B, "Walls"): every
+// mapped marker gives a plane (its z axis and centre in the world). A marker joins the
+// wall of its room (from the room dictionary; without one, any wall) whose plane it
+// agrees with: normals within max_angle_deg and its centre within max_offset_m of the
+// plane (and, without a dictionary, within max_gap_m of one of the wall's markers);
+// otherwise it starts a new wall. A wall's plane starts as the fit to its markers
+// (mean normal, mean offset) and is then refined by the bundle adjustment through the
+// marker-to-wall factors. A marker that no longer agrees with its wall after the
+// markers were refined (twice the thresholds) leaves it and is placed again.
+#pragma once
+
+#include <optional>
+
+#include "slam/map.h"
+#include "slam/room_dictionary.h"
+
+namespace mhslam::slam {
+
+struct WallOptions {
+  double max_angle_deg = 10.0;   // a marker's normal vs the wall's
+  double max_offset_m = 0.10;    // a marker's centre vs the wall's plane
+  double max_gap_m = 4.0;        // without a dictionary: nearest marker of the wall
+  // The marker-to-wall factor's standard deviations: the marker's normal vs the wall's
+  // (radians of the tangent components) and its centre's distance to the plane.
+  double sigma_angle_deg = 1.0;
+  double sigma_offset_m = 0.01;
+  void Check() const;  // throws InputError
+};
+
+// Assigns the valid markers that have no wall yet (and re-places those that drifted
+// off theirs). Returns the number of walls whose membership changed.
+int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const WallOptions& options);
+
+// Least-squares plane of a wall's markers (mean normal, mean offset); false when none
+// of its markers is valid.
+bool FitWall(const Map& map, MapWall* wall);
+
+}  // namespace mhslam::slam
