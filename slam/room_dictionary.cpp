@@ -1,6 +1,9 @@
 #include "slam/room_dictionary.h"
 
+#include <algorithm>
 #include <set>
+
+#include <nlohmann/json.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -16,9 +19,76 @@ namespace {
   throw InputError(name, m.line >= 0 ? m.line + 1 : 0, what);
 }
 
+int LineOf(const std::string& text, size_t byte) {
+  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(std::min(byte, text.size())), '\n'));
+}
+
+std::vector<int> IntList(const nlohmann::json& j, const std::string& name, const std::string& what) {
+  std::vector<int> out;
+  if (!j.is_array()) throw InputError(name, 0, what + ": expected a list of marker ids");
+  for (const auto& v : j) {
+    if (v.is_array()) {
+      const auto inner = IntList(v, name, what);
+      out.insert(out.end(), inner.begin(), inner.end());
+    } else if (v.is_number_integer() && v.get<long long>() >= 0 && v.get<long long>() < 1000000) {
+      out.push_back(v.get<int>());
+    } else {
+      throw InputError(name, 0, what + ": '" + v.dump() + "' is not a marker id");
+    }
+  }
+  return out;
+}
+
+RoomDictionary ParseRoomDictionaryJson(const std::string& text, const std::string& name) {
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(name, LineOf(text, e.byte), std::string("not valid JSON: ") + e.what());
+  }
+  if (!root.is_object() || !root.contains("rooms") || !root["rooms"].is_array()) {
+    throw InputError(name, 0, "expected a JSON object with \"rooms\": [{\"name\", \"markers\", \"doorMarkers\"}]");
+  }
+  RoomDictionary d;
+  std::set<int> doors;
+  for (const auto& r : root["rooms"]) {
+    if (!r.is_object()) throw InputError(name, 0, "rooms: each room must be an object");
+    RoomEntry e;
+    e.id = static_cast<int>(d.rooms.size()) + 1;
+    e.name = r.value("name", "room " + std::to_string(e.id));
+    if (!r.contains("markers")) throw InputError(name, 0, "rooms: '" + e.name + "' has no \"markers\"");
+    e.markers = IntList(r["markers"], name, "rooms: '" + e.name + "' markers");
+    std::string lower = e.name;
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    e.kind = lower.find("corr") != std::string::npos || lower.find("hall") != std::string::npos ? RoomKind::kCorridor
+                                                                                                 : RoomKind::kRoom;
+    if (r.contains("doorMarkers")) {
+      for (int id : IntList(r["doorMarkers"], name, "rooms: '" + e.name + "' doorMarkers")) doors.insert(id);
+    }
+    d.rooms.push_back(e);
+  }
+  if (root.contains("doors")) {
+    if (!root["doors"].is_array()) throw InputError(name, 0, "doors: expected a list");
+    for (const auto& door : root["doors"]) {
+      if (!door.is_object() || !door.contains("marker") || !door["marker"].is_number_integer()) {
+        throw InputError(name, 0, "doors: each door needs an integer \"marker\"");
+      }
+      doors.insert(door["marker"].get<int>());
+    }
+  }
+  d.door_markers.assign(doors.begin(), doors.end());
+  return d;
+}
+
 }  // namespace
 
+bool RoomDictionary::IsDoorMarker(int id) const {
+  return std::binary_search(door_markers.begin(), door_markers.end(), id);
+}
+
 RoomDictionary ParseRoomDictionary(const std::string& text, const std::string& name) {
+  const size_t first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && text[first] == '{') return ParseRoomDictionaryJson(text, name);
   YAML::Node root;
   try {
     root = YAML::Load(text);

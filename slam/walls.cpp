@@ -67,6 +67,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
   }
   for (auto& [id, m] : map->markers()) {
     if (!m.valid || map->WallOfMarker(id) >= 0) continue;
+    if (rooms && rooms->IsDoorMarker(id)) continue;  // on a door leaf, not on a wall
     const int room = RoomOfMarker(rooms, id);
     MapWall* best = nullptr;
     double best_offset = 1e300;

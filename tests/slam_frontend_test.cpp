@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "slam/marker_detector.h"
+#include "slam/room_dictionary.h"
 #include "slam/sequence.h"
 #include "slam/undistort.h"
 #include "synth/motion.h"
@@ -181,6 +182,33 @@ TEST(Undistort, BothModelsInvertTheirForwardModel) {
     }
     EXPECT_GT(moved, 5.0) << "the distortion must matter for the test to mean something";
   }
+}
+
+
+// The JSON form real users keep (vS-Graphs' ULMS building): rooms by name, marker
+// pairs, door markers.
+TEST(RoomDictionary, ReadsTheJsonFormOfARealBuilding) {
+  if (!testing::RequireTestdata("rooms/ulms_seq04_jfk_e04_cor.json")) return;
+  const RoomDictionary d = ReadRoomDictionary(testing::TestdataPath("rooms/ulms_seq04_jfk_e04_cor.json"));
+  ASSERT_EQ(d.rooms.size(), 2u);
+  EXPECT_EQ(d.rooms[0].name, "ARG Corr.");
+  EXPECT_EQ(d.rooms[0].id, 1);
+  EXPECT_EQ(d.rooms[0].kind, RoomKind::kCorridor);
+  EXPECT_EQ(d.rooms[0].markers, (std::vector<int>{15, 17, 12, 13, 40, 36}));
+  EXPECT_EQ(d.rooms[1].markers, (std::vector<int>{3, 10, 4, 5}));
+  EXPECT_TRUE(d.IsDoorMarker(0));
+  EXPECT_TRUE(d.IsDoorMarker(41));
+  EXPECT_FALSE(d.IsDoorMarker(15));
+  EXPECT_EQ(d.dictionary, "DICT_APRILTAG_36h11");  // not in the form: the default
+  // broken JSON names the file and the line
+  try {
+    ParseRoomDictionary("{\n  \"rooms\": [\n    {\"name\": \"A\", \"markers\": [1, ]}\n  ]\n}\n", "rooms.json");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("rooms.json:3"));
+  }
+  EXPECT_THROW(ParseRoomDictionary("{\"rooms\": [{\"name\": \"A\", \"markers\": [\"x\"]}]}", "r.json"), InputError);
+  EXPECT_THROW(ParseRoomDictionary("{\"walls\": []}", "r.json"), InputError);
 }
 
 }  // namespace
