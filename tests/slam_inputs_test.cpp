@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
@@ -325,6 +326,60 @@ TEST_F(Inputs, InterruptWritesWhatWasTrackedMarkedIncomplete) {
   // the process handler is back: SIG_DFL would end the test binary, so check by name
   void (*h)(int) = std::signal(SIGINT, SIG_DFL);
   EXPECT_EQ(h, SIG_DFL);
+}
+
+
+// Faults a recording can have, injected into the rendered sequence.
+class FaultySource : public FrameSource {
+ public:
+  explicit FaultySource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
+  size_t size() const override { return inner_->size(); }
+  bool Next(InputFrame* f) override {
+    if (!inner_->Next(f)) return false;
+    const size_t i = n_++;
+    if (i % 9 == 4) return Next(f);                             // dropped frames
+    if (i == 30) f->stamp = last_;                              // a repeated stamp
+    if (i == 50) f->stamp -= 1.0;                               // one out of order
+    if (i >= 60 && i < 66) f->grey.setTo(0);                    // 0.2 s of black
+    if (i >= 66 && i < 69) f->grey.setTo(255);                  // then saturated
+    if (i >= 80 && i < 86) cv::blur(f->grey, f->grey, cv::Size(21, 21));  // heavy blur
+    if (i == 90) f->grey = cv::Mat();                           // an unreadable one
+    if (f->grey.empty() && f->warning.empty()) f->warning = "frame 90 unreadable";
+    last_ = std::max(last_, f->stamp);
+    return true;
+  }
+  const CameraCalibration& calibration() const override { return inner_->calibration(); }
+  const std::optional<RoomDictionary>& rooms() const override { return inner_->rooms(); }
+  std::string name() const override { return inner_->name(); }
+  std::string kind() const override { return inner_->kind(); }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  size_t n_ = 0;
+  double last_ = -1.0;
+};
+
+TEST_F(Inputs, FaultsAreSkippedOrLostNeverACrash) {
+  FaultySource src(OpenInput(*seq_));
+  const RunSummary s = Run(&src, tmp_->File("faults"));
+  // 120 frames, 13 dropped; the repeated and the out-of-order stamp and the unreadable
+  // frame are skipped and counted
+  EXPECT_EQ(s.frames, 107u);
+  EXPECT_EQ(s.skipped, 3u);
+  const auto stats = nlohmann::json::parse(ReadFile(tmp_->File("faults/stats.json")));
+  EXPECT_TRUE(stats["complete"].get<bool>());
+  int lost_in_black = 0;
+  for (const auto& f : stats["frames"]) {
+    const double t = f["stamp"].get<double>() - stats["frames"][0]["stamp"].get<double>();
+    if (t >= 60.0 / 30 && t < 66.0 / 30) lost_in_black += f["state"] == "tracking" ? 0 : 1;
+  }
+  EXPECT_GE(lost_in_black, 4);  // black frames are not tracked
+  // and what was tracked stays near the truth
+  const Trajectory t = ReadTrajectory(tmp_->File("faults/trajectory.txt"));
+  EXPECT_GE(t.size(), 70u);
+  const double ate = Ate(t);
+  RecordProperty("faults_ate", std::to_string(ate));
+  EXPECT_LE(ate, 0.2);
 }
 
 }  // namespace
