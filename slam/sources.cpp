@@ -168,7 +168,11 @@ class VideoSource : public FrameSource {
     {
       // OpenCV tries each backend and logs every refusal; the error below says it once.
       const auto level = cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-      const bool opened = video_.open(path) && video_.isOpened();
+      // File backends only: CAP_ANY also probes cameras (libusb), which a path never is.
+      bool opened = false;
+      for (const int api : {cv::CAP_FFMPEG, cv::CAP_OPENCV_MJPEG}) {
+        if (!opened) opened = video_.open(path, api) && video_.isOpened();
+      }
       cv::utils::logging::setLogLevel(level);
       if (!opened) throw InputError(path, 0, "is not a folder, a .bag or a video OpenCV can open");
     }
