@@ -94,6 +94,23 @@ class Inputs : public ::testing::Test {
     return f;
   }
 
+  // The message OpenInput throws for `path`, or "(no error)".
+  static std::string OpenError(const std::string& path, const InputOptions& io = {}) {
+    try {
+      OpenInput(path, io);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
+  // The sequence's own calibration and room dictionary, by flag.
+  static InputOptions Calibrated() {
+    InputOptions io;
+    io.calibration = *seq_ + "/camera.yaml";
+    io.rooms = *seq_ + "/rooms.yaml";
+    return io;
+  }
+
   static testing::TempDir* tmp_;
   static std::string* seq_;
 };
@@ -138,16 +155,8 @@ TEST_F(Inputs, TumFolderNeedsACalibrationAndGivesTheFolderTrajectory) {
   }
   WriteFileAtomic((tum / "rgb.txt").string(), list);
   EXPECT_EQ(DetectFolderLayout(tum.string()), FolderLayout::kTum);
-  try {
-    OpenInput(tum.string());
-    ADD_FAILURE() << "a TUM folder without calibration opened";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--calib"), std::string::npos) << e.what();
-  }
-  InputOptions io;
-  io.calibration = *seq_ + "/camera.yaml";
-  io.rooms = *seq_ + "/rooms.yaml";
-  auto src = OpenInput(tum.string(), io);
+  EXPECT_NE(OpenError(tum.string()).find("--calib"), std::string::npos);  // no calibration: says how to give one
+  auto src = OpenInput(tum.string(), Calibrated());
   EXPECT_EQ(src->kind(), "TUM RGB-D folder");
   ASSERT_TRUE(src->rooms().has_value());
   Run(src.get(), tmp_->File("tum_out"));
@@ -197,13 +206,9 @@ TEST_F(Inputs, EurocFolderReadsSensorYamlAndGivesTheFolderTrajectory) {
 
   // a sensor.yaml that says another camera model names the file and the key
   WriteFileAtomic((cam0 / "sensor.yaml").string(), "camera_model: omni\nintrinsics: [1, 1, 1, 1]\nresolution: [640, 480]\n");
-  try {
-    OpenInput(tmp_->File("euroc"));
-    ADD_FAILURE() << "an omni camera was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("camera_model"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("sensor.yaml"), std::string::npos) << e.what();
-  }
+  const std::string e = OpenError(tmp_->File("euroc"));
+  EXPECT_NE(e.find("camera_model"), std::string::npos) << e;
+  EXPECT_NE(e.find("sensor.yaml"), std::string::npos) << e;
 }
 
 TEST_F(Inputs, VideoTracksWithItsContainerStamps) {
@@ -213,16 +218,8 @@ TEST_F(Inputs, VideoTracksWithItsContainerStamps) {
     ASSERT_TRUE(w.isOpened());
     for (const auto& [t, p] : Frames()) w.write(cv::imread(*seq_ + "/" + p, cv::IMREAD_COLOR));
   }
-  try {
-    OpenInput(video);
-    ADD_FAILURE() << "a video without calibration opened";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--calib"), std::string::npos) << e.what();
-  }
-  InputOptions io;
-  io.calibration = *seq_ + "/camera.yaml";
-  io.rooms = *seq_ + "/rooms.yaml";
-  auto src = OpenInput(video, io);
+  EXPECT_NE(OpenError(video).find("--calib"), std::string::npos);  // no calibration: says how to give one
+  auto src = OpenInput(video, Calibrated());
   EXPECT_EQ(src->kind(), "video");
   const RunSummary s = Run(src.get(), tmp_->File("video_out"));
   EXPECT_EQ(s.frames, static_cast<size_t>(kFrames));
@@ -261,20 +258,12 @@ TEST_F(Inputs, RealBagRunsWithItsCameraInfo) {
 }
 
 TEST_F(Inputs, BadInputsNameWhatWasExpected) {
-  const auto message = [](const std::string& path, const InputOptions& io) {
-    try {
-      OpenInput(path, io);
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
-  };
-  EXPECT_NE(message(tmp_->File("nothing"), {}).find("does not exist"), std::string::npos);
+  EXPECT_NE(OpenError(tmp_->File("nothing")).find("does not exist"), std::string::npos);
   fs::create_directories(tmp_->File("empty"));
-  EXPECT_NE(message(tmp_->File("empty"), {}).find("rgb.txt"), std::string::npos);
+  EXPECT_NE(OpenError(tmp_->File("empty")).find("rgb.txt"), std::string::npos);
   InputOptions topic;
   topic.image_topic = "/camera/nope";
-  const std::string m = message(*seq_ + "/sequence.bag", topic);
+  const std::string m = OpenError(*seq_ + "/sequence.bag", topic);
   EXPECT_NE(m.find("/camera/nope"), std::string::npos) << m;
   EXPECT_NE(m.find("/camera/color/image_raw"), std::string::npos) << m;  // lists the topics there are
   // a calibration for another image size: an error before any work
@@ -285,12 +274,12 @@ TEST_F(Inputs, BadInputsNameWhatWasExpected) {
   InputOptions wrong;
   wrong.calibration = tmp_->File("wrong.yaml");
   for (const std::string& in : {*seq_, *seq_ + "/sequence.bag"}) {
-    const std::string e = message(in, wrong);
+    const std::string e = OpenError(in, wrong);
     EXPECT_NE(e.find("640x480"), std::string::npos) << e;
     EXPECT_NE(e.find("1280x720"), std::string::npos) << e;
   }
   WriteFileAtomic(tmp_->File("notes.txt"), "not a video\n");
-  EXPECT_NE(message(tmp_->File("notes.txt"), {}).find("is not a folder, a .bag or a video"), std::string::npos);
+  EXPECT_NE(OpenError(tmp_->File("notes.txt")).find("is not a folder, a .bag or a video"), std::string::npos);
 }
 
 // Raises SIGINT when frame `at` is read, as Ctrl-C would.
