@@ -36,16 +36,11 @@ std::optional<RoomDictionary> RoomsOption(const InputOptions& o) {
 class FolderSource : public FrameSource {
  public:
   FolderSource(const std::string& folder, const InputOptions& o) : seq_(folder, FolderOverrides{o.calibration, o.rooms}) {
+    // The first readable frame's size against the calibration (an error before any work).
     for (size_t i = 0; i < seq_.size(); ++i) {
-      const auto first = seq_.LoadGrey(i);
-      if (!first) {
-        const cv::Mat any = cv::imread(seq_.frame(i).path, cv::IMREAD_UNCHANGED);
-        if (any.empty()) continue;
-        CheckFirstFrame(seq_.frame(i).path, any, seq_.calibration(), o.calibration.empty() ? "the folder's" : o.calibration);
-        continue;
-      }
-      CheckFirstFrame(seq_.frame(i).path, *first, seq_.calibration(),
-                      o.calibration.empty() ? "the folder's" : o.calibration);
+      const cv::Mat first = cv::imread(seq_.frame(i).path, cv::IMREAD_UNCHANGED);
+      if (first.empty()) continue;
+      CheckFirstFrame(seq_.frame(i).path, first, seq_.calibration(), o.calibration.empty() ? "the folder's" : o.calibration);
       break;
     }
   }

@@ -282,15 +282,12 @@ TEST_F(Inputs, BadInputsNameWhatWasExpected) {
   EXPECT_NE(OpenError(tmp_->File("notes.txt")).find("is not a folder, a .bag or a video"), std::string::npos);
 }
 
-// Raises SIGINT when frame `at` is read, as Ctrl-C would.
-class InterruptingSource : public FrameSource {
+// A source that passes another one through; subclasses change Next.
+class WrappedSource : public FrameSource {
  public:
-  InterruptingSource(std::unique_ptr<FrameSource> inner, size_t at) : inner_(std::move(inner)), at_(at) {}
+  explicit WrappedSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
   size_t size() const override { return inner_->size(); }
-  bool Next(InputFrame* f) override {
-    if (++n_ == at_) std::raise(SIGINT);
-    return inner_->Next(f);
-  }
+  bool Next(InputFrame* f) override { return inner_->Next(f); }
   const CameraCalibration& calibration() const override { return inner_->calibration(); }
   const std::optional<RoomDictionary>& rooms() const override { return inner_->rooms(); }
   std::string name() const override { return inner_->name(); }
@@ -298,6 +295,18 @@ class InterruptingSource : public FrameSource {
 
  private:
   std::unique_ptr<FrameSource> inner_;
+};
+
+// Raises SIGINT when frame `at` is read, as Ctrl-C would.
+class InterruptingSource : public WrappedSource {
+ public:
+  InterruptingSource(std::unique_ptr<FrameSource> inner, size_t at) : WrappedSource(std::move(inner)), at_(at) {}
+  bool Next(InputFrame* f) override {
+    if (++n_ == at_) std::raise(SIGINT);
+    return WrappedSource::Next(f);
+  }
+
+ private:
   size_t at_, n_ = 0;
 };
 
@@ -317,14 +326,12 @@ TEST_F(Inputs, InterruptWritesWhatWasTrackedMarkedIncomplete) {
   EXPECT_EQ(h, SIG_DFL);
 }
 
-
 // Faults a recording can have, injected into the rendered sequence.
-class FaultySource : public FrameSource {
+class FaultySource : public WrappedSource {
  public:
-  explicit FaultySource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
-  size_t size() const override { return inner_->size(); }
+  using WrappedSource::WrappedSource;
   bool Next(InputFrame* f) override {
-    if (!inner_->Next(f)) return false;
+    if (!WrappedSource::Next(f)) return false;
     const size_t i = n_++;
     if (i % 9 == 4) return Next(f);                             // dropped frames
     if (i == 30) f->stamp = last_;                              // a repeated stamp
@@ -337,13 +344,8 @@ class FaultySource : public FrameSource {
     last_ = std::max(last_, f->stamp);
     return true;
   }
-  const CameraCalibration& calibration() const override { return inner_->calibration(); }
-  const std::optional<RoomDictionary>& rooms() const override { return inner_->rooms(); }
-  std::string name() const override { return inner_->name(); }
-  std::string kind() const override { return inner_->kind(); }
 
  private:
-  std::unique_ptr<FrameSource> inner_;
   size_t n_ = 0;
   double last_ = -1.0;
 };
