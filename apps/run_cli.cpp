@@ -37,6 +37,10 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--features", a->features, "ORB features per frame (default 2000)");
   cmd->add_flag("--no-markers", [a](int64_t) { a->options.use_markers = false; },
                "keypoints only: ignore the markers (two-view start, arbitrary scale)");
+  cmd->add_flag("--no-rooms", [a](int64_t) { a->options.slam.room_layer.enabled = false; },
+               "semantic mode: walls only, no room nodes (ablation)");
+  cmd->add_flag("--no-room-structure", [a](int64_t) { a->options.slam.room_layer.structure = false; },
+               "semantic mode: room nodes without the parallel/perpendicular wall factors (ablation)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {
     a->options.mode = slam::ParseSlamMode(a->mode);
@@ -53,9 +57,9 @@ void AddRunCommand(CLI::App& app) {
     const slam::RunSummary s = slam::RunSlam(source.get(), a->options);
     std::fprintf(stderr,
                  "run: %zu frames (%zu skipped), %zu tracked (%.1f %%), %zu lost; %zu keyframes, %zu points, %zu "
-                 "markers, %zu walls; %.1f s (%.1f frames/s) -> %s\n",
+                 "markers, %zu walls, %zu rooms; %.1f s (%.1f frames/s) -> %s\n",
                  s.frames, s.skipped, s.tracked, 100.0 * s.TrackedRatio(), s.lost, s.keyframes, s.points, s.markers,
-                 s.walls, s.seconds, s.fps, a->options.out_dir.c_str());
+                 s.walls, s.rooms, s.seconds, s.fps, a->options.out_dir.c_str());
   });
 }
 

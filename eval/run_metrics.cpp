@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/room_geometry.h"
 #include "core/trajectory_io.h"
 #include "eval/gt_map.h"
 #include "eval/align.h"
@@ -71,6 +72,47 @@ std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, Align
   }
 }
 
+nlohmann::json RoomsJson(const RoomMetrics& r) {
+  nlohmann::json matched = nlohmann::json::array();
+  for (const RoomError& e : r.matched) {
+    matched.push_back({{"id", e.id}, {"name", e.name}, {"kind", e.kind}, {"centre_m", e.centre_m}});
+  }
+  return {{"reference_rooms", r.reference_rooms}, {"estimated_rooms", r.estimated_rooms},
+          {"precision", OptionalJson(r.precision)}, {"recall", OptionalJson(r.recall)},
+          {"median_centre_m", OptionalJson(r.median_centre_m)}, {"max_centre_m", OptionalJson(r.max_centre_m)},
+          {"matched", matched}};
+}
+
+void FinishRoomMetrics(RoomMetrics* r, bool with_recall) {
+  std::vector<double> e;
+  for (const RoomError& m : r->matched) e.push_back(m.centre_m);
+  if (r->estimated_rooms) r->precision = static_cast<double>(r->matched.size()) / r->estimated_rooms;
+  if (with_recall && r->reference_rooms) r->recall = static_cast<double>(r->matched.size()) / r->reference_rooms;
+  if (!e.empty()) {
+    const ErrorStatistics st = ComputeStatistics(e);
+    r->median_centre_m = st.median;
+    r->max_centre_m = st.max;
+  }
+}
+
+// The unit normals of a room's mid-planes (one per opposite pair of inward normals),
+// orthonormalised: the directions in which its walls define its centre.
+std::vector<Eigen::Vector3d> DefinedDirections(const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& pairs) {
+  std::vector<Eigen::Vector3d> dirs;
+  for (const auto& [a, b] : pairs) {
+    Eigen::Vector3d m = a - b;
+    for (const Eigen::Vector3d& d : dirs) m -= m.dot(d) * d;
+    if (m.norm() > 1e-9) dirs.push_back(m.normalized());
+  }
+  return dirs;
+}
+
+double DefinedDistance(const std::vector<Eigen::Vector3d>& dirs, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  double s = 0.0;
+  for (const Eigen::Vector3d& d : dirs) s += std::pow(d.dot(a - b), 2);
+  return std::sqrt(s);
+}
+
 }  // namespace
 
 SlamMap ReadSlamMap(const std::string& path) {
@@ -120,6 +162,35 @@ SlamMap ReadSlamMap(const std::string& path) {
       map.walls.push_back(p);
     }
   }
+  if (const YAML::Node rooms = root["rooms"]; rooms && !rooms.IsNull()) {
+    if (!rooms.IsSequence()) Fail(path, rooms, "rooms: expected a list");
+    for (const YAML::Node& r : rooms) {
+      SlamMapRoom room;
+      try {
+        room.id = r["id"].as<int>();
+        room.name = r["name"] ? r["name"].as<std::string>() : "";
+        room.kind = r["kind"].as<std::string>();
+        if (room.kind != "two-wall" && room.kind != "four-wall") {
+          Fail(path, r["kind"], "rooms: kind must be two-wall or four-wall, got '" + room.kind + "'");
+        }
+        room.centre = Vec3(path, r["centre"], "rooms: centre");
+        room.anchor = r["anchor"] ? Vec3(path, r["anchor"], "rooms: anchor") : room.centre;
+        const YAML::Node sides = r["sides"];
+        const size_t expected = room.kind == "two-wall" ? 2 : 4;
+        if (!sides || !sides.IsSequence() || sides.size() != expected) {
+          Fail(path, r, "rooms: sides: expected " + std::to_string(expected) + " lists of wall ids for a " + room.kind + " room");
+        }
+        for (const YAML::Node& side : sides) {
+          if (!side.IsSequence() || side.size() == 0) Fail(path, side, "rooms: sides: expected a non-empty list of wall ids");
+          room.sides.emplace_back();
+          for (const YAML::Node& w : side) room.sides.back().push_back(w.as<std::string>());
+        }
+      } catch (const YAML::Exception&) {
+        Fail(path, r, "rooms: expected {id, name, kind, centre: [x, y, z], anchor: [x, y, z], sides: [[ids], ...]}");
+      }
+      map.rooms.push_back(room);
+    }
+  }
   return map;
 }
 
@@ -143,6 +214,89 @@ std::vector<WallPlane> LidarWallPlanes(const std::string& cloud_path, const Plan
   }
   return walls;
 }
+
+namespace {
+
+const WallPlane* FindWall(const std::vector<WallPlane>& walls, const std::string& id) {
+  const auto w = std::find_if(walls.begin(), walls.end(), [&](const WallPlane& p) { return p.id == id; });
+  return w == walls.end() ? nullptr : &*w;
+}
+
+// est_walls: the map's walls in the reference frame.
+RoomMetrics TruthRoomErrors(const SlamMap& map, const std::vector<WallPlane>& est_walls, const GtMap& truth,
+                            const Sim3& S) {
+  RoomMetrics r;
+  r.reference_rooms = truth.rooms.size();
+  r.estimated_rooms = map.rooms.size();
+  for (const SlamMapRoom& e : map.rooms) {
+    const auto t = std::find_if(truth.rooms.begin(), truth.rooms.end(), [&](const GtRoom& g) { return g.id == e.id; });
+    if (t == truth.rooms.end()) continue;
+    std::vector<Eigen::Vector3d> normals;
+    for (const std::string& wid : t->walls) {
+      const auto w = std::find_if(truth.walls.begin(), truth.walls.end(), [&](const GtWall& g) { return g.id == wid; });
+      if (w != truth.walls.end()) normals.push_back(w->plane.head<3>());
+    }
+    if (normals.size() != t->walls.size()) continue;
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+    if (normals.size() == 2) {
+      pairs.emplace_back(normals[0], normals[1]);
+    } else if (normals.size() == 4) {
+      const auto p = FourWallPairs({normals[0], normals[1], normals[2], normals[3]});
+      pairs.emplace_back(normals[static_cast<size_t>(p[0])], normals[static_cast<size_t>(p[1])]);
+      pairs.emplace_back(normals[static_cast<size_t>(p[2])], normals[static_cast<size_t>(p[3])]);
+    }
+    // a four-wall room mapped from one opposite pair so far is a two-wall room: only
+    // the true pair its walls face defines its centre
+    const WallPlane* side0 = FindWall(est_walls, e.sides[0][0]);
+    if (e.kind == "two-wall" && pairs.size() == 2 && side0) {
+      const auto facing = [&](const std::pair<Eigen::Vector3d, Eigen::Vector3d>& p) {
+        return std::abs((p.first - p.second).normalized().dot(side0->normal));
+      };
+      pairs = {facing(pairs[0]) >= facing(pairs[1]) ? pairs[0] : pairs[1]};
+    }
+    r.matched.push_back({e.id, e.name, e.kind, DefinedDistance(DefinedDirections(pairs), S * e.centre, t->centre)});
+  }
+  FinishRoomMetrics(&r, true);
+  return r;
+}
+
+// The LiDAR planes matched to the first wall of each side, facing the way the map's
+// wall does, give the reference centre for the room's own anchor.
+RoomMetrics LidarRoomErrors(const SlamMap& map, const std::vector<WallPlane>& est_walls,
+                            const std::vector<WallPlane>& lidar_walls, const WallMetrics& matched, const Sim3& S) {
+  RoomMetrics r;
+  r.estimated_rooms = map.rooms.size();
+  r.reference_rooms = map.rooms.size();
+  for (const SlamMapRoom& e : map.rooms) {
+    std::vector<WallPlane> ref;
+    for (const auto& side : e.sides) {
+      const auto m = std::find_if(matched.matched.begin(), matched.matched.end(),
+                                  [&](const WallError& we) { return we.estimate_id == side[0]; });
+      const WallPlane* est = FindWall(est_walls, side[0]);
+      if (m == matched.matched.end() || !est) break;
+      WallPlane p = *FindWall(lidar_walls, m->reference_id);
+      if (p.normal.dot(est->normal) < 0) p.normal = -p.normal, p.d = -p.d;
+      ref.push_back(p);
+    }
+    if (ref.size() != e.sides.size()) continue;
+    const Eigen::Vector3d anchor = S * e.anchor;
+    Eigen::Vector3d centre;
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs{{ref[0].normal, ref[1].normal}};
+    if (ref.size() == 2) {
+      centre = TwoWallRoomCentre(ref[0].normal, ref[0].d, ref[1].normal, ref[1].d, anchor);
+    } else {
+      centre = FourWallRoomCentre(ref[0].normal, ref[0].d, ref[1].normal, ref[1].d, ref[2].normal, ref[2].d,
+                                  ref[3].normal, ref[3].d, anchor);
+      pairs.emplace_back(ref[2].normal, ref[3].normal);
+    }
+    if (!centre.allFinite()) continue;
+    r.matched.push_back({e.id, e.name, e.kind, DefinedDistance(DefinedDirections(pairs), S * e.centre, centre)});
+  }
+  FinishRoomMetrics(&r, false);
+  return r;
+}
+
+}  // namespace
 
 RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const RunMetricsOptions& options) {
   options.walls.Check();
@@ -230,26 +384,33 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
       }
     }
     m.map_walls = map.walls.size();
+    std::vector<WallPlane> est_walls;
+    for (const WallPlane& w : map.walls) {
+      WallPlane a = w;
+      a.normal = S.rotation * w.normal;
+      a.centre = S * w.centre;
+      a.d = -a.normal.dot(a.centre);
+      est_walls.push_back(a);
+    }
     if (!map.walls.empty()) {
-      std::vector<WallPlane> est_walls;
-      for (const WallPlane& w : map.walls) {
-        WallPlane a = w;
-        a.normal = S.rotation * w.normal;
-        a.centre = S * w.centre;
-        a.d = -a.normal.dot(a.centre);
-        est_walls.push_back(a);
+      if (have_gt_map) {
+        WallMatchOptions oriented = options.walls;
+        oriented.oriented = true;
+        m.walls_truth = MatchWalls(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, oriented);
       }
-      if (have_gt_map) m.walls_truth = MatchWalls(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, options.walls);
       const std::string lidar = (fs::path(seq_dir) / "lidar.pcd").string();
       if (fs::is_regular_file(lidar)) {
-        m.walls_lidar = MatchWalls(LidarWallPlanes(lidar, options.planes, options.lidar_wall_sample_step_m), est_walls,
-                                   options.walls);
+        const std::vector<WallPlane> lidar_walls = LidarWallPlanes(lidar, options.planes, options.lidar_wall_sample_step_m);
+        m.walls_lidar = MatchWalls(lidar_walls, est_walls, options.walls);
+        if (!map.rooms.empty()) m.rooms_lidar = LidarRoomErrors(map, est_walls, lidar_walls, *m.walls_lidar, S);
       } else {
         m.notes.push_back(lidar + ": missing, no LiDAR wall comparison");
       }
     } else {
       m.notes.push_back("the map has no walls (baseline mode): no wall comparison");
     }
+    m.map_rooms = map.rooms.size();
+    if (have_gt_map && !map.rooms.empty()) m.rooms_truth = TruthRoomErrors(map, est_walls, ReadGtMap(gt_map_path), S);
   } else if (!aligned) {
     m.notes.push_back("no trajectory alignment: the map is not compared");
   }
@@ -292,6 +453,9 @@ std::string FormatRunMetricsJson(const RunMetrics& m) {
   j["walls"] = {{"map", m.map_walls},
                 {"truth", m.walls_truth ? WallsJson(*m.walls_truth) : nlohmann::json(nullptr)},
                 {"lidar", m.walls_lidar ? WallsJson(*m.walls_lidar) : nlohmann::json(nullptr)}};
+  j["rooms"] = {{"map", m.map_rooms},
+                {"truth", m.rooms_truth ? RoomsJson(*m.rooms_truth) : nlohmann::json(nullptr)},
+                {"lidar", m.rooms_lidar ? RoomsJson(*m.rooms_lidar) : nlohmann::json(nullptr)}};
   j["notes"] = m.notes;
   return j.dump(1) + "\n";
 }
@@ -344,6 +508,16 @@ std::string FormatRunMetricsText(const RunMetrics& m) {
   };
   walls("truth", m.walls_truth);
   walls("LiDAR", m.walls_lidar);
+  auto rooms = [&](const char* what, const std::optional<RoomMetrics>& r) {
+    if (!r) return;
+    std::snprintf(buf, sizeof(buf), "  rooms vs %-6s %zu matched of %zu (map %zu): centre median %s m, max %s m\n", what,
+                  r->matched.size(), r->reference_rooms, r->estimated_rooms,
+                  r->median_centre_m ? std::to_string(*r->median_centre_m).c_str() : "n/a",
+                  r->max_centre_m ? std::to_string(*r->max_centre_m).c_str() : "n/a");
+    out += buf;
+  };
+  rooms("truth", m.rooms_truth);
+  rooms("LiDAR", m.rooms_lidar);
   for (const std::string& n : m.notes) out += "  note: " + n + "\n";
   return out;
 }

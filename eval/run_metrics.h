@@ -2,7 +2,8 @@
 // trajectory (ATE with SE(3) and Sim(3) alignment over all tracked frames and over the
 // keyframes, RPE per metre, tracked ratio) and map (mapped markers; walls against the
 // exact truth of gt_map.yaml and against planes PCL extracts from the LiDAR
-// reference, when the run's map has walls), written as metrics.json.
+// reference, when the run's map has walls; room centres likewise), written as
+// metrics.json.
 //
 // The run's map is brought into the reference frame by the SE(3) ATE alignment of its
 // trajectory: the SLAM claims metric scale, so no scale is taken out of the map error.
@@ -20,7 +21,7 @@
 
 namespace mhslam::eval {
 
-// What mhslam run's map.yaml holds that the evaluation compares: markers and walls.
+// What mhslam run's map.yaml holds that the evaluation compares: markers, walls, rooms.
 //   markers: - {id, size, observations, T_w_m: {position: [x, y, z], quaternion_xyzw: [...]}}
 //   walls:   - {id, plane: [nx, ny, nz, d], centre: [x, y, z], markers: [ids]}
 struct SlamMapMarker {
@@ -28,9 +29,18 @@ struct SlamMapMarker {
   double size = 0.0;
   Pose3 T_w_m = Pose3::Identity();
 };
+//   rooms:   - {id, name, kind: two-wall|four-wall, centre: [x, y, z], anchor: [x, y, z],
+//              sides: [[wall ids], [wall ids](, [..], [..])]}
+struct SlamMapRoom {
+  int id = 0;
+  std::string name, kind;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), anchor = Eigen::Vector3d::Zero();
+  std::vector<std::vector<std::string>> sides;  // wall ids (as in SlamMap::walls)
+};
 struct SlamMap {
   std::vector<SlamMapMarker> markers;
   std::vector<WallPlane> walls;
+  std::vector<SlamMapRoom> rooms;
 };
 // Throws InputError naming the file, line and key.
 SlamMap ReadSlamMap(const std::string& path);
@@ -40,6 +50,23 @@ struct MarkerError {
   double position_m = 0.0;  // centre, after the alignment
   double angle_deg = 0.0;   // full orientation difference
   double normal_deg = 0.0;  // angle between the marker planes' normals
+};
+
+// A room centre's error counts only where the walls define the centre: across the
+// corridor for a two-wall room (its position along the corridor and its height follow
+// the mapped markers, a convention), across both pairs for a four-wall room (not its
+// height). Against the truth, the room of the same dictionary id in gt_map.yaml;
+// against the LiDAR reference, the centre the extracted planes matched to the room's
+// walls give for the room's own anchor.
+struct RoomError {
+  int id = 0;
+  std::string name, kind;  // kind: the map's (two-wall | four-wall)
+  double centre_m = 0.0;
+};
+struct RoomMetrics {
+  std::vector<RoomError> matched;
+  size_t reference_rooms = 0, estimated_rooms = 0;
+  std::optional<double> precision, recall, median_centre_m, max_centre_m;
 };
 
 struct AteFigures {
@@ -66,6 +93,8 @@ struct RunMetrics {
   std::optional<ErrorStatistics> marker_position_m, marker_angle_deg;
   size_t map_walls = 0;
   std::optional<WallMetrics> walls_truth, walls_lidar;  // present when the map has walls
+  size_t map_rooms = 0;
+  std::optional<RoomMetrics> rooms_truth, rooms_lidar;  // present when the map has rooms
   std::vector<std::string> notes;                       // what could not be computed, and why
   Trajectory aligned_trajectory;  // the run's trajectory.txt through the SE(3) alignment (for plots)
 };

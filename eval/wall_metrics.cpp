@@ -42,7 +42,8 @@ WallMetrics MatchWalls(const std::vector<WallPlane>& reference, const std::vecto
     for (size_t e = 0; e < estimate.size(); ++e) {
       const double angle = AngleDeg(reference[r].normal, estimate[e].normal);
       const double offset = PlaneDistance(estimate[e], reference[r].centre);
-      if (angle <= o.max_angle_deg && offset <= o.max_offset_m) {
+      const bool facing = !o.oriented || reference[r].normal.dot(estimate[e].normal) > 0.0;
+      if (facing && angle <= o.max_angle_deg && offset <= o.max_offset_m) {
         candidates.push_back({angle / o.max_angle_deg + offset / o.max_offset_m, r, e});
       }
     }

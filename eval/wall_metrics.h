@@ -31,6 +31,10 @@ struct WallPlane {
 struct WallMatchOptions {
   double max_angle_deg = 10.0;
   double max_offset_m = 0.3;
+  // References whose normals face into their room (gt_map.yaml) pair only with walls
+  // facing the same way: the two faces of one partition are different walls. LiDAR
+  // planes have no side (false).
+  bool oriented = false;
   void Check() const;  // throws InputError
 };
 

@@ -18,6 +18,7 @@ add_library(mhslam_slam
   sources.cpp
   system.cpp
   undistort.cpp
+  rooms.cpp
   walls.cpp)
 add_library(mhslam::slam ALIAS mhslam_slam)
 target_link_libraries(mhslam_slam

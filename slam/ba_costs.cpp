@@ -1,5 +1,8 @@
 #include "slam/ba_costs.h"
 
+#include <ceres/autodiff_cost_function.h>
+
+#include "core/room_geometry.h"
 #include "slam/map.h"
 
 namespace mhslam::slam {
@@ -142,6 +145,72 @@ bool MarkerOnWallCost::Evaluate(double const* const* parameters, double* residua
     jacobians[2][0] = 0.0;
     jacobians[2][1] = 0.0;
     jacobians[2][2] = inv_sd_;
+  }
+  return true;
+}
+
+namespace {
+
+template <typename T>
+using Vec3 = Eigen::Matrix<T, 3, 1>;
+
+struct TwoWallRoomResidual {
+  Eigen::Vector3d anchor;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* eta, const T* n_a, const T* d_a, const T* n_b, const T* d_b, T* r) const {
+    const Vec3<T> f = TwoWallRoomCentre(Vec3<T>(Eigen::Map<const Vec3<T>>(n_a)), d_a[0],
+                                        Vec3<T>(Eigen::Map<const Vec3<T>>(n_b)), d_b[0], Vec3<T>(anchor.cast<T>()));
+    Eigen::Map<Vec3<T>> out(r);
+    out = (Eigen::Map<const Vec3<T>>(eta) - f) * T(inv_sigma);
+    return true;
+  }
+};
+
+struct FourWallRoomResidual {
+  Eigen::Vector3d anchor;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* eta, const T* n_a, const T* d_a, const T* n_b, const T* d_b, const T* n_e, const T* d_e,
+                  const T* n_f, const T* d_f, T* r) const {
+    auto v = [](const T* p) { return Vec3<T>(Eigen::Map<const Vec3<T>>(p)); };
+    const Vec3<T> f = FourWallRoomCentre(v(n_a), d_a[0], v(n_b), d_b[0], v(n_e), d_e[0], v(n_f), d_f[0],
+                                         Vec3<T>(anchor.cast<T>()));
+    Eigen::Map<Vec3<T>> out(r);
+    out = (Eigen::Map<const Vec3<T>>(eta) - f) * T(inv_sigma);
+    return true;
+  }
+};
+
+}  // namespace
+
+ceres::CostFunction* NewTwoWallRoomCost(const Eigen::Vector3d& anchor, double sigma_m) {
+  return new ceres::AutoDiffCostFunction<TwoWallRoomResidual, 3, 3, 3, 1, 3, 1>(
+      new TwoWallRoomResidual{anchor, 1.0 / sigma_m});
+}
+
+ceres::CostFunction* NewFourWallRoomCost(const Eigen::Vector3d& anchor, double sigma_m) {
+  return new ceres::AutoDiffCostFunction<FourWallRoomResidual, 3, 3, 3, 1, 3, 1, 3, 1, 3, 1>(
+      new FourWallRoomResidual{anchor, 1.0 / sigma_m});
+}
+
+bool OppositeWallsCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  for (int i = 0; i < 3; ++i) residuals[i] = (parameters[0][i] + parameters[1][i]) * inv_s_;
+  for (int b = 0; b < 2; ++b) {
+    if (!jacobians || !jacobians[b]) continue;
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[b]);
+    J = Eigen::Matrix3d::Identity() * inv_s_;
+  }
+  return true;
+}
+
+bool PerpendicularWallsCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Eigen::Map<const Eigen::Vector3d> a(parameters[0]), e(parameters[1]);
+  residuals[0] = a.dot(e) * inv_s_;
+  for (int b = 0; b < 2; ++b) {
+    if (!jacobians || !jacobians[b]) continue;
+    Eigen::Map<Eigen::Vector3d> J(jacobians[b]);
+    J = (b == 0 ? e : a) * inv_s_;
   }
   return true;
 }

@@ -69,4 +69,35 @@ class MarkerOnWallCost : public ceres::SizedCostFunction<3, 7, 3, 1> {
   double inv_sa_, inv_sd_;
 };
 
+// Wall-to-room factors (paper eqs. 4 and 6): the room node's centre eta is the centre
+// its walls give for the anchor c (core/room_geometry.h): residual 3 =
+// (eta - f(walls, c)) / sigma. Blocks: eta (3), then per wall its normal (3, unit) and
+// d (1): walls a, b for a two-wall room; a, b, e, f (two opposite pairs) for a
+// four-wall room. Automatic derivatives (the functors live in ba_costs.cpp).
+ceres::CostFunction* NewTwoWallRoomCost(const Eigen::Vector3d& anchor, double sigma_m);
+ceres::CostFunction* NewFourWallRoomCost(const Eigen::Vector3d& anchor, double sigma_m);
+
+// Room structure: opposite walls (inward normals) are parallel, residual 3 =
+// (n_a + n_b) / sigma, about the angle between them off anti-parallel (rank 2 on the
+// spheres). Blocks: n_a (3), n_b (3).
+class OppositeWallsCost : public ceres::SizedCostFunction<3, 3, 3> {
+ public:
+  explicit OppositeWallsCost(double sigma_rad) : inv_s_(1.0 / sigma_rad) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double inv_s_;
+};
+
+// The two pairs of a four-wall room are perpendicular: residual 1 = (n_a . n_e) / sigma.
+// Blocks: n_a (3), n_e (3).
+class PerpendicularWallsCost : public ceres::SizedCostFunction<1, 3, 3> {
+ public:
+  explicit PerpendicularWallsCost(double sigma_rad) : inv_s_(1.0 / sigma_rad) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double inv_s_;
+};
+
 }  // namespace mhslam::slam

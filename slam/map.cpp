@@ -77,6 +77,28 @@ int Map::WallOfMarker(int marker_id) const {
   return -1;
 }
 
+double Map::MarkerBestSidePx(int marker_id) const {
+  const MapMarker* m = FindMarker(marker_id);
+  double best = 0.0;
+  if (!m) return best;
+  for (const MarkerObservationRef& o : m->observations) {
+    const KeyFrame& kf = keyframe(o.keyframe);
+    if (kf.bad) continue;
+    const auto& c = kf.features.markers[static_cast<size_t>(o.index)].corners_undistorted;
+    double side = 0.0;
+    for (size_t k = 0; k < 4; ++k) side += (c[k] - c[(k + 1) % 4]).norm();
+    best = std::max(best, 0.25 * side);
+  }
+  return best;
+}
+
+std::vector<int> MapRoom::Walls() const {
+  std::vector<int> all;
+  for (const auto& side : sides) all.insert(all.end(), side.begin(), side.end());
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
 int Map::CountGoodPoints() const {
   int n = 0;
   for (const auto& p : points_) n += p->bad ? 0 : 1;

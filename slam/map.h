@@ -4,8 +4,10 @@
 // flagged bad and skipped.
 #pragma once
 
+#include <array>
 #include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/pose.h"
@@ -69,6 +71,22 @@ struct MapWall {
   int room = -1;             // room id of the dictionary, -1 without one
 };
 
+// A room of the semantic layer, made from the room dictionary's marker ids once walls
+// on opposite sides are mapped (paper III-B, "Rooms"). sides[0] and sides[1] face each
+// other (normals opposite); a four-wall room also has the crossing pair sides[2] and
+// sides[3]. A side may hold several wall nodes (one wall mapped twice).
+enum class RoomShape { kTwoWall, kFourWall };
+
+struct MapRoom {
+  int id = -1;  // the dictionary's room id
+  std::string name;
+  RoomShape shape = RoomShape::kTwoWall;
+  std::array<std::vector<int>, 4> sides;     // wall ids
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // the room node
+  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // c of core/room_geometry.h: mean marker centre
+  std::vector<int> Walls() const;  // all sides' walls, sorted
+};
+
 // Marker corners in the marker frame (x right, y up, z out of the wall), ArUco order,
 // the object points OpenCV's IPPE_SQUARE expects.
 std::array<Eigen::Vector3d, 4> MarkerCorners(double size);
@@ -93,6 +111,11 @@ class Map {
   const std::vector<MapWall>& walls() const { return walls_; }
   // The wall a marker belongs to, -1 if none.
   int WallOfMarker(int marker_id) const;
+  // The mean side (pixels) of a marker's largest view among its keyframe observations,
+  // 0 if none: how well its pose is observed.
+  double MarkerBestSidePx(int marker_id) const;
+  std::vector<MapRoom>& rooms() { return rooms_; }
+  const std::vector<MapRoom>& rooms() const { return rooms_; }
 
   // Observation bookkeeping (both directions).
   void AddObservation(int point, int keyframe, int keypoint);
@@ -108,6 +131,7 @@ class Map {
   std::vector<std::unique_ptr<MapPoint>> points_;
   std::map<int, MapMarker> markers_;
   std::vector<MapWall> walls_;
+  std::vector<MapRoom> rooms_;
 };
 
 }  // namespace mhslam::slam

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "slam/ba_costs.h"
+#include "slam/walls.h"
 
 namespace mhslam::slam {
 
@@ -135,8 +136,25 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
       for (int id : w.markers) outer_markers += markers.count(id) || !options.wall_outer_anchors ? 0 : 1;
     }
   }
+  // Rooms with a local wall, and their walls outside the window (held fixed).
+  std::vector<int> rooms, outer_walls;
+  if (options.walls && options.rooms) {
+    const std::set<int> local_walls(walls.begin(), walls.end());
+    std::set<int> outer;
+    for (size_t r = 0; r < map->rooms().size(); ++r) {
+      const std::vector<int> room_walls = map->rooms()[r].Walls();
+      const auto is_local = [&](int w) { return local_walls.count(w) > 0; };
+      if (std::none_of(room_walls.begin(), room_walls.end(), is_local)) continue;
+      if (!options.room_outer_walls && !std::all_of(room_walls.begin(), room_walls.end(), is_local)) continue;
+      rooms.push_back(static_cast<int>(r));
+      for (int w : room_walls) {
+        if (!local_walls.count(w)) outer.insert(w);
+      }
+    }
+    outer_walls.assign(outer.begin(), outer.end());
+  }
   std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size() + outer_markers +
-                                                  walls.size());
+                                                  walls.size() + outer_walls.size() + rooms.size());
   std::vector<std::array<double, 3>> point_storage(points.size());
   size_t next_pose = 0, next_point = 0;
   std::map<int, double*> kf_params, mk_params, pt_params;
@@ -235,12 +253,81 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
       } else {
         continue;
       }
-      auto* cost = new MarkerOnWallCost(options.wall_sigma_angle_deg * M_PI / 180.0, options.wall_sigma_offset_m);
+      const double scale = WallSigmaScale(options.wall_full_weight_side_px, map->MarkerBestSidePx(id));
+      auto* cost = new MarkerOnWallCost(scale * options.wall_sigma_angle_deg * M_PI / 180.0,
+                                        scale * options.wall_sigma_offset_m);
       problem.AddResidualBlock(cost, &wall_loss, P, W, W + 3);
       ++stats.wall_factors;
     }
   }
   stats.walls = static_cast<int>(walls.size());
+  // The rooms: node, wall-to-room factors over one wall of each side, structure.
+  std::map<int, double*> wall_block;
+  for (size_t i = 0; i < walls.size(); ++i) wall_block[walls[i]] = wall_params[i];
+  for (int wid : outer_walls) {
+    const MapWall& w = map->walls()[static_cast<size_t>(wid)];
+    double* W = wall_block[wid] = pose_storage[next_pose++].data();
+    W[0] = w.normal.x(), W[1] = w.normal.y(), W[2] = w.normal.z(), W[3] = w.d;
+    problem.AddParameterBlock(W, 3, &sphere);
+    problem.AddParameterBlock(W + 3, 1);
+    problem.SetParameterBlockConstant(W);
+    problem.SetParameterBlockConstant(W + 3);
+  }
+  ceres::HuberLoss centre_loss(std::sqrt(options.room_centre_chi2));
+  ceres::HuberLoss structure_loss(std::sqrt(options.room_structure_chi2));
+  const double sigma_structure = options.room_sigma_structure_deg * M_PI / 180.0;
+  std::vector<double*> room_params;
+  for (int r : rooms) {
+    const MapRoom& room = map->rooms()[static_cast<size_t>(r)];
+    double* E = pose_storage[next_pose++].data();
+    room_params.push_back(E);
+    E[0] = room.centre.x(), E[1] = room.centre.y(), E[2] = room.centre.z();
+    problem.AddParameterBlock(E, 3);
+    ordering->AddElementToGroup(E, 1);
+    auto side = [&](int s) -> const std::vector<int>& { return room.sides[static_cast<size_t>(s)]; };
+    if (room.shape == RoomShape::kTwoWall) {
+      for (int a : side(0)) {
+        for (int b : side(1)) {
+          double *A = wall_block[a], *B = wall_block[b];
+          problem.AddResidualBlock(NewTwoWallRoomCost(room.anchor, options.room_sigma_centre_m), &centre_loss, E, A,
+                                   A + 3, B, B + 3);
+          ++stats.room_factors;
+        }
+      }
+    } else {
+      for (int a : side(0)) {
+        for (int b : side(1)) {
+          for (int e : side(2)) {
+            for (int f : side(3)) {
+              double *A = wall_block[a], *B = wall_block[b], *C = wall_block[e], *D = wall_block[f];
+              problem.AddResidualBlock(NewFourWallRoomCost(room.anchor, options.room_sigma_centre_m), &centre_loss, E,
+                                       A, A + 3, B, B + 3, C, C + 3, D, D + 3);
+              ++stats.room_factors;
+            }
+          }
+        }
+      }
+    }
+    if (!options.room_structure) continue;
+    for (int pair = 0; pair < (room.shape == RoomShape::kFourWall ? 2 : 1); ++pair) {
+      for (int a : side(2 * pair)) {
+        for (int b : side(2 * pair + 1)) {
+          problem.AddResidualBlock(new OppositeWallsCost(sigma_structure), &structure_loss, wall_block[a], wall_block[b]);
+          ++stats.structure_factors;
+        }
+      }
+    }
+    if (room.shape == RoomShape::kFourWall) {
+      for (int a : side(0)) {
+        for (int e : side(2)) {
+          problem.AddResidualBlock(new PerpendicularWallsCost(sigma_structure), &structure_loss, wall_block[a],
+                                   wall_block[e]);
+          ++stats.structure_factors;
+        }
+      }
+    }
+  }
+  stats.rooms = static_cast<int>(rooms.size());
   for (auto& [k, params] : kf_params) ordering->AddElementToGroup(params, 1);
   stats.local_keyframes = static_cast<int>(local.size());
   stats.fixed_keyframes = static_cast<int>(fixed.size());
@@ -284,6 +371,10 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     const double* W = wall_params[i];
     w.normal = Eigen::Vector3d(W[0], W[1], W[2]).normalized();
     w.d = W[3];
+  }
+  for (size_t i = 0; i < rooms.size(); ++i) {
+    const double* E = room_params[i];
+    map->rooms()[static_cast<size_t>(rooms[i])].centre = Eigen::Vector3d(E[0], E[1], E[2]);
   }
   for (int p : points) {
     const double* X = pt_params[p];

@@ -45,12 +45,23 @@ struct LocalBaOptions {
   bool walls = false;
   double wall_sigma_angle_deg = 1.0;
   double wall_sigma_offset_m = 0.01;
+  double wall_full_weight_side_px = 60.0;  // sigmas scaled by WallSigmaScale (slam/walls.h)
   double wall_chi2 = 7.815;      // Huber threshold of a marker-to-wall factor (3 DoF)
   // Also tie the wall to its markers outside the window, held fixed. Off by default:
   // with the older keyframes fixed, a drifted map cannot give way, and a far marker's
   // factor bends the window instead (corridor_small: ATE 0.10 -> 1.5 m); long-range
   // wall constraints belong to a global optimisation.
   bool wall_outer_anchors = false;
+  // Rooms (slam/rooms.h) with a wall among the adjustment's walls join it: the room
+  // node and its wall-to-room factors, and (room_structure) the parallel and
+  // perpendicular wall factors. A room's walls outside the window enter held fixed.
+  bool rooms = false;
+  bool room_outer_walls = false;  // off: a room joins only when all its walls are local
+  double room_sigma_centre_m = 0.02;
+  double room_centre_chi2 = 7.815;
+  bool room_structure = true;
+  double room_sigma_structure_deg = 1.0;
+  double room_structure_chi2 = 7.815;
 };
 
 // Inverse variance of one marker corner in a view with `markers` markers whose point
@@ -62,6 +73,7 @@ struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
   int observations = 0, outliers_removed = 0;
   int walls = 0, wall_factors = 0;
+  int rooms = 0, room_factors = 0, structure_factors = 0;
   double seconds = 0.0;
 };
 

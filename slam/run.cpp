@@ -25,6 +25,23 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+void AppendVec3(std::string* y, const Eigen::Vector3d& v) {
+  for (int i = 0; i < 3; ++i) {
+    AppendDouble(y, v[i]);
+    *y += i < 2 ? ", " : "";
+  }
+}
+
+// A YAML double-quoted scalar.
+std::string QuotedYaml(const std::string& text) {
+  std::string q = "\"";
+  for (char ch : text) {
+    if (ch == '"' || ch == '\\') q += '\\';
+    q += ch;
+  }
+  return q + "\"";
+}
+
 // SIGINT/SIGTERM during a run ask it to stop at the next frame (and write its outputs);
 // the previous handlers come back afterwards.
 std::atomic<bool> g_interrupt{false};
@@ -112,7 +129,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   std::string y = "# mhslam map (" + std::string(SlamModeName(opt.mode)) + " mode); poses T_w_x, world = first keyframe's camera\n";
   y += "version: 1\nsource: \"" + source.name() + "\"\nmode: " + SlamModeName(opt.mode) + "\n";
   y += "counts: {keyframes: " + std::to_string(summary.keyframes) + ", points: " + std::to_string(summary.points) +
-       ", markers: " + std::to_string(summary.markers) + ", walls: " + std::to_string(summary.walls) + ", rooms: 0}\n";
+       ", markers: " + std::to_string(summary.markers) + ", walls: " + std::to_string(summary.walls) + ", rooms: " + std::to_string(summary.rooms) + "}\n";
   y += "keyframes:\n";
   for (int k = 0; k < map.num_keyframes(); ++k) {
     const KeyFrame& kf = map.keyframe(k);
@@ -143,15 +160,28 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
     }
     AppendDouble(&y, w.d);
     y += "], centre: [";
-    for (int i = 0; i < 3; ++i) {
-      AppendDouble(&y, c[i]);
-      y += i < 2 ? ", " : "";
-    }
+    AppendVec3(&y, c);
     y += "], room: " + std::to_string(w.room) + ", markers: [";
     for (size_t i = 0; i < w.markers.size(); ++i) y += (i ? ", " : "") + std::to_string(w.markers[i]);
     y += "]}\n";
   }
-  y += "rooms: []\n";
+  y += map.rooms().empty() ? "rooms: []\n" : "rooms:\n";
+  for (const MapRoom& r : map.rooms()) {
+    y += "  - {id: " + std::to_string(r.id) + ", name: " + QuotedYaml(r.name) + ", kind: " +
+         (r.shape == RoomShape::kTwoWall ? "two-wall" : "four-wall") + ", centre: [";
+    AppendVec3(&y, r.centre);
+    y += "], anchor: [";
+    AppendVec3(&y, r.anchor);
+    y += "], sides: [";
+    const int sides = r.shape == RoomShape::kTwoWall ? 2 : 4;
+    for (int s = 0; s < sides; ++s) {
+      y += s ? ", [" : "[";
+      const auto& side = r.sides[static_cast<size_t>(s)];
+      for (size_t i = 0; i < side.size(); ++i) y += (i ? ", " : "") + std::to_string(side[i]);
+      y += "]";
+    }
+    y += "]}\n";
+  }
   y += "edges:\n  covisibility:\n";
   for (int k = 0; k < map.num_keyframes(); ++k) {
     for (const auto& [other, w] : map.keyframe(k).covisible) {
@@ -196,7 +226,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   j["markers_used"] = opt.use_markers;
   j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
                  {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
-                 {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls},
+                 {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls}, {"rooms", summary.rooms},
                  {"seconds", summary.seconds}, {"fps", summary.fps}};
   nlohmann::json frames = nlohmann::json::array();
   std::vector<double> per_stage[6];
@@ -223,6 +253,9 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                                                                {"outliers_removed", r.ba.outliers_removed},
                                                                {"walls", r.ba.walls},
                                                                {"wall_factors", r.ba.wall_factors},
+                                                               {"rooms", r.ba.rooms},
+                                                               {"room_factors", r.ba.room_factors},
+                                                               {"structure_factors", r.ba.structure_factors},
                                                                {"ms", r.ba.seconds * 1e3}}
                                               : nlohmann::json()},
                       {"ms", {{"load", t.load_s * 1e3},
@@ -316,6 +349,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     for (const auto& [id, m] : system.map().markers()) summary.markers += m.valid ? 1 : 0;
     summary.walls = 0;
     for (const MapWall& w : system.map().walls()) summary.walls += w.markers.empty() ? 0 : 1;
+    summary.rooms = system.map().rooms().size();
     WriteOutputs(options, *source, system, times, summary, complete);
   };
 

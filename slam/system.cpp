@@ -72,6 +72,7 @@ void SlamOptions::Check() const {
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   walls.Check();
+  room_layer.Check();
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }
@@ -112,6 +113,12 @@ struct System::Impl {
     ba_options.walls = o.semantic;
     ba_options.wall_sigma_angle_deg = o.walls.sigma_angle_deg;
     ba_options.wall_sigma_offset_m = o.walls.sigma_offset_m;
+    ba_options.wall_full_weight_side_px = o.walls.full_weight_side_px;
+    ba_options.rooms = o.semantic && o.rooms && o.room_layer.enabled;
+    ba_options.room_sigma_centre_m = o.room_layer.sigma_centre_m;
+    ba_options.room_centre_chi2 = o.room_layer.centre_chi2;
+    ba_options.room_structure = o.room_layer.structure;
+    ba_options.room_sigma_structure_deg = o.room_layer.sigma_structure_deg;
   }
   LocalBaOptions ba_options;  // opt.ba with the semantic layer's walls on or off
 
@@ -1026,6 +1033,7 @@ struct System::Impl {
     Fuse(kf_id);
     map.UpdateCovisibility(kf_id);
     if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
+    if (ba_options.rooms) UpdateRooms(&map, *opt.rooms, opt.room_layer);
     if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
     last_matches.clear();
     for (int p : map.keyframe(kf_id).point_of) {

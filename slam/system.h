@@ -16,6 +16,7 @@
 #include "slam/optimizer.h"
 #include "slam/orb_extractor.h"
 #include "slam/room_dictionary.h"
+#include "slam/rooms.h"
 #include "slam/walls.h"
 
 namespace mhslam::slam {
@@ -27,10 +28,12 @@ struct SlamOptions {
   OrbOptions orb;
   MarkerDetectorOptions markers;
   // Semantic mode: walls from the mapped markers (slam/walls.h) with marker-to-wall
-  // factors in the bundle adjustment; off, the identical code path is the baseline.
+  // factors in the bundle adjustment, and rooms from the dictionary (slam/rooms.h)
+  // with wall-to-room factors; off, the identical code path is the baseline.
   bool semantic = false;
   WallOptions walls;
   std::optional<RoomDictionary> rooms;  // which room each marker id is in (ids only)
+  RoomOptions room_layer;               // rooms from the dictionary (slam/rooms.h)
   double init_min_marker_side_px = 30.0;  // an initialising marker must be at least this big
   int reset_max_keyframes = 3;       // lost with a map this small: start over
   bool two_view_init = true;          // without an unambiguous marker, start from two views ...

@@ -29,6 +29,13 @@ void WallOptions::Check() const {
   if (!(max_angle_deg > 0.0 && max_angle_deg < 90.0)) throw InputError("wall max_angle_deg must be in (0, 90)");
   if (!(max_offset_m > 0.0) || !(max_gap_m > 0.0)) throw InputError("wall max_offset_m and max_gap_m must be > 0");
   if (!(sigma_angle_deg > 0.0) || !(sigma_offset_m > 0.0)) throw InputError("wall sigmas must be > 0");
+  if (!(min_side_px >= 0.0) || !(full_weight_side_px > 0.0)) {
+    throw InputError("wall min_side_px must be >= 0 and full_weight_side_px > 0");
+  }
+}
+
+double WallSigmaScale(double full_weight_side_px, double best_side_px) {
+  return best_side_px >= full_weight_side_px ? 1.0 : full_weight_side_px / std::max(best_side_px, 1.0);
 }
 
 bool FitWall(const Map& map, MapWall* w) {
@@ -68,6 +75,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
   for (auto& [id, m] : map->markers()) {
     if (!m.valid || map->WallOfMarker(id) >= 0) continue;
     if (rooms && rooms->IsDoorMarker(id)) continue;  // on a door leaf, not on a wall
+    if (map->MarkerBestSidePx(id) < o.min_side_px) continue;  // not seen well enough yet
     const int room = RoomOfMarker(rooms, id);
     MapWall* best = nullptr;
     double best_offset = 1e300;

@@ -6,7 +6,8 @@
 // otherwise it starts a new wall. A wall's plane starts as the fit to its markers
 // (mean normal, mean offset) and is then refined by the bundle adjustment through the
 // marker-to-wall factors. A marker that no longer agrees with its wall after the
-// markers were refined (twice the thresholds) leaves it and is placed again.
+// markers were refined (twice the thresholds) leaves it and is placed again. Only
+// markers seen well enough join walls (WallOptions::min_side_px).
 #pragma once
 
 #include <optional>
@@ -24,12 +25,21 @@ struct WallOptions {
   // (radians of the tangent components) and its centre's distance to the plane.
   double sigma_angle_deg = 1.0;
   double sigma_offset_m = 0.01;
+  // Observation quality (Map::MarkerBestSidePx): a marker never seen larger than
+  // min_side_px forms or joins no wall yet (its orientation is a guess from far away);
+  // one never seen as large as full_weight_side_px has its sigmas scaled up by
+  // full_weight_side_px / side.
+  double min_side_px = 25.0;
+  double full_weight_side_px = 60.0;
   void Check() const;  // throws InputError
 };
 
 // Assigns the valid markers that have no wall yet (and re-places those that drifted
 // off theirs). Returns the number of walls whose membership changed.
 int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const WallOptions& options);
+
+// The marker-to-wall factor's sigma scale for a marker seen at best this large (>= 1).
+double WallSigmaScale(double full_weight_side_px, double best_side_px);
 
 // Least-squares plane of a wall's markers (mean normal, mean offset); false when none
 // of its markers is valid.

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/aruco_dictionary.h"
+#include "core/room_geometry.h"
 
 namespace mhslam::synth {
 namespace {
@@ -203,7 +204,7 @@ SceneGeometry BuildGeometry(const Scene& scene) {
     for (int k = 0; k < 4; ++k) mg.corners_w[k] = mg.T_w_m * corners_m[k];
     g.markers.push_back(mg);
   }
-  // Rooms: centres from the true planes by the paper's eqs. 3-6 (see RoomGeometry).
+  // Rooms: centres from the true planes (see RoomGeometry).
   for (const Room& r : scene.rooms) {
     RoomGeometry rg;
     rg.id = r.id;
@@ -217,29 +218,22 @@ SceneGeometry BuildGeometry(const Scene& scene) {
         marker_sum += mg.T_w_m.translation();
       }
     }
-    // The point of a plane closest to the origin is -d n; the midpoint of two opposite
-    // walls' points lies on their mid-plane (eq. 3's k, eq. 5's q).
-    auto mid = [&](const WallGeometry& a, const WallGeometry& b) -> Eigen::Vector3d {
-      return 0.5 * ((-a.d) * a.normal + (-b.d) * b.normal);
-    };
+    // Centres by core/room_geometry.h; c is the mean of the room's markers.
     std::vector<const WallGeometry*> ws;
     for (const std::string& id : r.walls) ws.push_back(g.FindWall(id));
-    if (r.kind == RoomKind::kCorridor && ws.size() == 2 && ws[0] && ws[1]) {
-      const Eigen::Vector3d k = mid(*ws[0], *ws[1]);
-      const Eigen::Vector3d k_hat = ws[0]->normal;  // the corridor's cross direction
-      // eq. 4 with k itself (not its unit vector, a misprint): the marker centre's
-      // component along the corridor is kept; c is the mean of the room's markers.
-      const Eigen::Vector3d c = rg.markers.empty() ? ws[0]->Point(0.5 * ws[0]->length, 0.0)
-                                                   : Eigen::Vector3d(marker_sum / rg.markers.size());
-      rg.centre = k + (c - c.dot(k_hat) * k_hat);
+    const bool all = std::all_of(ws.begin(), ws.end(), [](const WallGeometry* w) { return w != nullptr; });
+    if (!all || ws.empty()) {
+      g.rooms.push_back(rg);
+      continue;
+    }
+    const Eigen::Vector3d c = rg.markers.empty() ? ws[0]->Point(0.5 * ws[0]->length, 1.0)
+                                                 : Eigen::Vector3d(marker_sum / rg.markers.size());
+    if (r.kind == RoomKind::kCorridor && ws.size() == 2) {
+      rg.centre = TwoWallRoomCentre(ws[0]->normal, ws[0]->d, ws[1]->normal, ws[1]->d, c);
     } else if (r.kind == RoomKind::kRoom && ws.size() == 4) {
-      // pair the walls by normal direction: eq. 6, rho = q_x + q_y
-      std::vector<const WallGeometry*> xs, ys;
-      for (const WallGeometry* w : ws) {
-        if (!w) continue;
-        (std::abs(w->normal.x()) > 0.5 ? xs : ys).push_back(w);
-      }
-      if (xs.size() == 2 && ys.size() == 2) rg.centre = mid(*xs[0], *xs[1]) + mid(*ys[0], *ys[1]);
+      const auto p = FourWallPairs({ws[0]->normal, ws[1]->normal, ws[2]->normal, ws[3]->normal});
+      const WallGeometry &a = *ws[p[0]], &b = *ws[p[1]], &e = *ws[p[2]], &f = *ws[p[3]];
+      rg.centre = FourWallRoomCentre(a.normal, a.d, b.normal, b.d, e.normal, e.d, f.normal, f.d, c);
     }
     g.rooms.push_back(rg);
   }

@@ -232,7 +232,9 @@ struct RoomGeometry {
   RoomKind kind = RoomKind::kCorridor;
   std::vector<std::string> walls;
   std::vector<int> markers;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // paper eqs. 3-6 on the true planes
+  // Paper eqs. 3 and 5 on the true planes (core/room_geometry.h), c the mean of the
+  // centres of the markers on the room's walls.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
 };
 
 struct SceneGeometry {

@@ -207,15 +207,22 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   RenderSummary summary;
   const fs::path out_dir(o.out_dir);
   if (!o.force && fs::exists(out_dir / "render.json")) {
+    int frames = -1;
     try {
       const nlohmann::json j = nlohmann::json::parse(ReadFile((out_dir / "render.json").string()));
-      if (j.value("key", "") == key) {
-        summary.reused = true;
-        summary.frames = j.value("frames", 0);
-        return summary;
-      }
+      if (j.value("key", "") == key) frames = j.value("frames", 0);
     } catch (const std::exception&) {
       // unreadable: render anew
+    }
+    if (frames >= 0) {
+      // The truth files are cheap: written again from the scene, so a change of the
+      // geometry code (not of the images) reaches cached sequences.
+      const SceneGeometry geometry = BuildGeometry(scene);
+      WriteFileAtomic((out_dir / "rooms.yaml").string(), FormatRoomsYaml(scene, geometry));
+      WriteFileAtomic((out_dir / "gt_map.yaml").string(), FormatGtMapYaml(geometry));
+      summary.reused = true;
+      summary.frames = frames;
+      return summary;
     }
   }
 

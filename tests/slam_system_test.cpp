@@ -20,6 +20,7 @@
 #include "slam/run.h"
 #include "slam/se3.h"
 #include "tests/testing.h"
+#include "tests/testing_ba.h"
 #include "synth/scene_io.h"
 #include "synth/sequence_writer.h"
 
@@ -33,57 +34,6 @@ Pose3 SomePose(double a, double b, double c) {
   T.linear() = ExpSO3(Eigen::Vector3d(a, -b, 0.5 * c));
   T.translation() = Eigen::Vector3d(0.3 * b, -0.2 * a, 0.1 * c);
   return T;
-}
-
-// Numeric Jacobian of a cost with respect to the tangent of one pose block (through
-// PoseManifold::Plus) or a Euclidean block.
-Eigen::MatrixXd NumericJacobian(const ceres::CostFunction& cost, std::vector<double*> blocks, size_t which,
-                                bool pose) {
-  const int nr = cost.num_residuals();
-  const int dim = pose ? 6 : cost.parameter_block_sizes()[which];
-  Eigen::MatrixXd J(nr, dim);
-  PoseManifold manifold;
-  const int size = cost.parameter_block_sizes()[which];
-  std::vector<double> original(blocks[which], blocks[which] + size), moved(static_cast<size_t>(size));
-  for (int d = 0; d < dim; ++d) {
-    Eigen::VectorXd rp(nr), rm(nr);
-    for (int sign : {1, -1}) {
-      const double h = 1e-6 * sign;
-      if (pose) {
-        double delta[6] = {0, 0, 0, 0, 0, 0};
-        delta[d] = h;
-        manifold.Plus(original.data(), delta, moved.data());
-      } else {
-        moved = original;
-        moved[static_cast<size_t>(d)] += h;
-      }
-      std::copy(moved.begin(), moved.end(), blocks[which]);
-      cost.Evaluate(blocks.data(), sign > 0 ? rp.data() : rm.data(), nullptr);
-    }
-    std::copy(original.begin(), original.end(), blocks[which]);
-    J.col(d) = (rp - rm) / 2e-6;
-  }
-  return J;
-}
-
-// The tangent Jacobian Ceres forms: ambient Jacobian times PlusJacobian.
-Eigen::MatrixXd AnalyticTangent(const ceres::CostFunction& cost, std::vector<double*> blocks, size_t which,
-                                bool pose) {
-  const int nr = cost.num_residuals();
-  std::vector<std::vector<double>> storage;
-  std::vector<double*> jac;
-  for (int size : cost.parameter_block_sizes()) {
-    storage.emplace_back(static_cast<size_t>(nr * size));
-    jac.push_back(storage.back().data());
-  }
-  std::vector<double> r(static_cast<size_t>(nr));
-  cost.Evaluate(blocks.data(), r.data(), jac.data());
-  const int size = cost.parameter_block_sizes()[which];
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> A(jac[which], nr, size);
-  if (!pose) return A;
-  Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
-  PoseManifold().PlusJacobian(blocks[which], P.data());
-  return A * P;
 }
 
 TEST(BaCosts, PointReprojectionJacobiansMatchNumeric) {
@@ -357,6 +307,8 @@ struct SemanticBounds {
   double margin = 0.02;           // semantic ATE <= (1 + margin) baseline ATE + 5 mm
   double max_angle_deg = 1.5;     // median wall normal error (at 1 sample a pixel)
   double max_offset_m = 0.03;     // median wall offset
+  size_t rooms = 0;               // rooms the dictionary lets the run find
+  double max_room_centre_m = 0.10;
 };
 
 void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, const std::string& sem_out,
@@ -377,6 +329,14 @@ void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, co
   EXPECT_LE(*m.walls_truth->median_offset_m, b.max_offset_m);
   ASSERT_TRUE(m.walls_lidar.has_value());
   EXPECT_EQ(m.walls_lidar->matched.size(), m.walls_truth->matched.size());
+  EXPECT_EQ(sem.summary.rooms, b.rooms);
+  EXPECT_EQ(base.summary.rooms, 0u);
+  if (b.rooms == 0) return;
+  ASSERT_TRUE(m.rooms_truth.has_value());
+  ::testing::Test::RecordProperty("room_median_centre_m", std::to_string(*m.rooms_truth->median_centre_m));
+  EXPECT_DOUBLE_EQ(*m.rooms_truth->precision, 1.0);
+  EXPECT_EQ(m.rooms_truth->matched.size(), b.rooms);
+  EXPECT_LE(*m.rooms_truth->median_centre_m, b.max_room_centre_m);
 }
 
 // All eight markers of the marker wall on one wall: coplanar, the camera steadier.
@@ -384,15 +344,16 @@ TEST_F(SlamRun, SemanticMarkerWallFindsItsWall) {
   ExpectSemanticHelps(seq_, tmp_->File("mw_base"), tmp_->File("mw_sem"), SemanticBounds{});
 }
 
-// The corridor's two labelled walls (and the unlabelled end wall). Its single runs are
-// dominated by where tracking is lost and how it resumes (one wrong relocalisation
-// costs more than the walls gain), so the margin here is wide: that semantic mode
-// does better on the mean over seeds is the suite's claim, not this test's.
+// The corridor's two labelled walls (and the end wall) and its two-wall room. Its
+// single runs are dominated by where tracking is lost and how it resumes (one wrong
+// relocalisation costs more than the walls gain), so the margin here is wide: that
+// semantic mode does better on the mean over seeds is the suite's claim, not this test's.
 TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
   SemanticBounds b;
   b.min_walls = 2;
   b.margin = 1.0;
   b.max_angle_deg = 2.5;
+  b.rooms = 1;  // the corridor (two-wall); the office has one labelled wall
   ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);
 }
 

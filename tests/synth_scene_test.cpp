@@ -91,9 +91,10 @@ TEST(Scenes, GeometryOfAValidScene) {
   // ArUco corner order: top-left first; seen from inside, looking north, left is -x
   EXPECT_LT(m.corners_w[0].x(), m.corners_w[1].x());
   EXPECT_GT(m.corners_w[0].z(), m.corners_w[3].z());
-  // four-wall room centre (eq. 6) is the box centre
+  // four-wall room centre (eq. 5): the box centre, at the markers' mean height
   ASSERT_EQ(g.rooms.size(), 1u);
-  EXPECT_THAT(g.rooms[0].centre, testing::IsNearMatrix(Eigen::Vector3d(2.0, 1.5, 0.0), 1e-12));
+  const double height = 0.5 * (g.markers[0].T_w_m.translation().z() + g.markers[1].T_w_m.translation().z());
+  EXPECT_THAT(g.rooms[0].centre, testing::IsNearMatrix(Eigen::Vector3d(2.0, 1.5, height), 1e-12));
   EXPECT_EQ(g.rooms[0].markers.size(), 2u);
 }
 

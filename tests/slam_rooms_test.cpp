@@ -1,0 +1,324 @@
+// Rooms of the semantic layer: the centre geometry (paper eqs. 3 and 5) against
+// hand-computed rooms, also moved and turned off the world axes; the room factors'
+// Jacobians against numeric differentiation; rooms formed from the dictionary and the
+// mapped walls; and a synthetic graph where a corridor's noisy walls become parallel.
+#include <random>
+
+#include <ceres/ceres.h>
+#include <ceres/sphere_manifold.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/calibration.h"
+#include "core/error.h"
+#include "core/room_geometry.h"
+#include "slam/ba_costs.h"
+#include "slam/frame.h"
+#include "slam/map.h"
+#include "slam/rooms.h"
+#include "slam/se3.h"
+#include "slam/walls.h"
+#include "tests/testing.h"
+#include "tests/testing_ba.h"
+
+namespace mhslam::slam {
+namespace {
+
+using testing::IsNearMatrix;
+
+struct Plane {
+  Eigen::Vector3d n;
+  double d;
+};
+
+// A plane moved by T: n' = R n, d' = d - n'.t.
+Plane Moved(const Pose3& T, const Plane& p) {
+  const Eigen::Vector3d n = T.linear() * p.n;
+  return {n, p.d - n.dot(T.translation())};
+}
+
+// Paper eq. 3 as printed, except k for its unit vector in the first term; its planes
+// are n'.x = -d' ... written with outward normals, so n' = -n, d' = -d here.
+Eigen::Vector3d PaperTwoWallCentre(const Plane& a, const Plane& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d na = -a.n, nb = -b.n;
+  const double da = -a.d, db = -b.d;
+  const Eigen::Vector3d k = 0.5 * (std::abs(da) * na - std::abs(db) * nb) + std::abs(db) * nb;
+  const Eigen::Vector3d k_hat = k.normalized();
+  return k + (c - c.dot(k_hat) * k_hat);
+}
+
+// A corridor along x between y = 1 (normal -y) and y = -3 (normal +y); a room
+// x in [0, 4], y in [-1, 2].
+const Plane kNorth{{0, -1, 0}, 1.0}, kSouth{{0, 1, 0}, 3.0};
+const Plane kWest{{1, 0, 0}, 0.0}, kEast{{-1, 0, 0}, 4.0}, kLow{{0, 1, 0}, 1.0}, kHigh{{0, -1, 0}, 2.0};
+
+TEST(RoomGeometry, TwoWallCentreIsTheMidpointAtTheMarkers) {
+  const Eigen::Vector3d c(5.0, 0.2, 1.4);
+  const Eigen::Vector3d centre = TwoWallRoomCentre(kNorth.n, kNorth.d, kSouth.n, kSouth.d, c);
+  EXPECT_THAT(centre, IsNearMatrix(Eigen::Vector3d(5.0, -1.0, 1.4), 1e-12));
+  EXPECT_THAT(centre, IsNearMatrix(PaperTwoWallCentre(kNorth, kSouth, c), 1e-12));
+  // the order of the walls does not matter
+  EXPECT_THAT(TwoWallRoomCentre(kSouth.n, kSouth.d, kNorth.n, kNorth.d, c), IsNearMatrix(centre, 1e-12));
+}
+
+TEST(RoomGeometry, FourWallCentreIsTheCrossingOfTheMidPlanes) {
+  const Eigen::Vector3d c(1.0, 1.0, 1.3);
+  EXPECT_THAT(FourWallRoomCentre(kWest.n, kWest.d, kEast.n, kEast.d, kLow.n, kLow.d, kHigh.n, kHigh.d, c),
+              IsNearMatrix(Eigen::Vector3d(2.0, 0.5, 1.3), 1e-12));
+  // paper eq. 5 (q_x + q_y, axis-aligned walls) is the point at height 0
+  EXPECT_THAT(FourWallRoomCentre(kWest.n, kWest.d, kEast.n, kEast.d, kLow.n, kLow.d, kHigh.n, kHigh.d,
+                                 Eigen::Vector3d(1.0, 1.0, 0.0)),
+              IsNearMatrix(Eigen::Vector3d(2.0, 0.5, 0.0), 1e-12));
+}
+
+TEST(RoomGeometry, CentresMoveWithTheRoom) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Pose3 T = Pose3::Identity();
+    T.linear() = ExpSO3(Eigen::Vector3d(u(rng), u(rng), 3.0 * u(rng)));
+    T.translation() = Eigen::Vector3d(10 * u(rng), 10 * u(rng), u(rng));
+    const Eigen::Vector3d c(1.0, 1.0, 1.3);
+    const Plane a = Moved(T, kNorth), b = Moved(T, kSouth);
+    EXPECT_THAT(TwoWallRoomCentre(a.n, a.d, b.n, b.d, T * c),
+                IsNearMatrix(T * TwoWallRoomCentre(kNorth.n, kNorth.d, kSouth.n, kSouth.d, c), 1e-9));
+    const Plane w = Moved(T, kWest), e = Moved(T, kEast), l = Moved(T, kLow), h = Moved(T, kHigh);
+    EXPECT_THAT(FourWallRoomCentre(w.n, w.d, e.n, e.d, l.n, l.d, h.n, h.d, T * c),
+                IsNearMatrix(T * Eigen::Vector3d(2.0, 0.5, 1.3), 1e-9));
+  }
+}
+
+TEST(RoomGeometry, NotQuiteParallelWallsGiveThePointEquidistantFromBoth) {
+  const Plane a{Eigen::Vector3d(0.03, -1.0, 0.01).normalized(), 1.1}, b{Eigen::Vector3d(-0.02, 1.0, 0.0).normalized(), 2.9};
+  const Eigen::Vector3d centre = TwoWallRoomCentre(a.n, a.d, b.n, b.d, Eigen::Vector3d(3.0, 0.0, 1.2));
+  EXPECT_NEAR(a.n.dot(centre) + a.d, b.n.dot(centre) + b.d, 1e-12);
+  EXPECT_NEAR(a.n.dot(centre) + a.d, 2.0, 0.15);  // half the width
+}
+
+// ------------------------------------------------------------------ factors
+
+TEST(RoomCosts, JacobiansMatchNumeric) {
+  const Eigen::Vector3d anchor(1.0, 0.4, 1.3);
+  std::array<std::array<double, 4>, 4> walls;
+  const Plane planes[4] = {Moved(Pose3(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())), kWest), kEast, kLow, kHigh};
+  for (size_t i = 0; i < 4; ++i) {
+    const Eigen::Vector3d n = (planes[i].n + Eigen::Vector3d(0.02, -0.01, 0.03) * static_cast<double>(i)).normalized();
+    walls[i] = {n.x(), n.y(), n.z(), planes[i].d + 0.05};
+  }
+  double eta[3] = {2.1, 0.4, 1.1};
+  std::unique_ptr<ceres::CostFunction> two(NewTwoWallRoomCost(anchor, 0.02));
+  std::vector<double*> two_blocks{eta, walls[0].data(), walls[0].data() + 3, walls[1].data(), walls[1].data() + 3};
+  for (size_t b = 0; b < two_blocks.size(); ++b) {
+    EXPECT_THAT(AnalyticTangent(*two, two_blocks, b, false), IsNearMatrix(NumericJacobian(*two, two_blocks, b, false), 1e-4))
+        << b;
+  }
+  std::unique_ptr<ceres::CostFunction> four(NewFourWallRoomCost(anchor, 0.02));
+  std::vector<double*> four_blocks{eta};
+  for (auto& w : walls) {
+    four_blocks.push_back(w.data());
+    four_blocks.push_back(w.data() + 3);
+  }
+  for (size_t b = 0; b < four_blocks.size(); ++b) {
+    EXPECT_THAT(AnalyticTangent(*four, four_blocks, b, false),
+                IsNearMatrix(NumericJacobian(*four, four_blocks, b, false), 1e-4))
+        << b;
+  }
+  const OppositeWallsCost opposite(0.02);
+  const PerpendicularWallsCost perpendicular(0.02);
+  std::vector<double*> pair{walls[0].data(), walls[2].data()};
+  for (size_t b = 0; b < 2; ++b) {
+    EXPECT_THAT(AnalyticTangent(opposite, pair, b, false), IsNearMatrix(NumericJacobian(opposite, pair, b, false), 1e-6));
+    EXPECT_THAT(AnalyticTangent(perpendicular, pair, b, false),
+                IsNearMatrix(NumericJacobian(perpendicular, pair, b, false), 1e-6));
+  }
+  // a room on its walls' centre has zero residual
+  double r[3];
+  std::array<double, 4> a{kNorth.n.x(), kNorth.n.y(), kNorth.n.z(), kNorth.d}, b{kSouth.n.x(), kSouth.n.y(), kSouth.n.z(), kSouth.d};
+  const Eigen::Vector3d centre = TwoWallRoomCentre(kNorth.n, kNorth.d, kSouth.n, kSouth.d, anchor);
+  double at[3] = {centre.x(), centre.y(), centre.z()};
+  std::vector<double*> on{at, a.data(), a.data() + 3, b.data(), b.data() + 3};
+  two->Evaluate(on.data(), r, nullptr);
+  EXPECT_THAT(Eigen::Vector3d(r[0], r[1], r[2]), IsNearMatrix(Eigen::Vector3d::Zero(), 1e-12));
+}
+
+// ------------------------------------------------------------------ rooms from the map
+
+// A marker on a plane, its z axis the plane's normal, x horizontal.
+Pose3 MarkerOn(const Plane& p, const Eigen::Vector3d& near) {
+  Pose3 T = Pose3::Identity();
+  const Eigen::Vector3d z = p.n, y = Eigen::Vector3d::UnitZ(), x = y.cross(z);
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = near - (p.n.dot(near) + p.d) * p.n;
+  return T;
+}
+
+void AddMarker(Map* map, int id, const Plane& p, const Eigen::Vector3d& near) {
+  MapMarker& m = map->Marker(id, 0.17);
+  m.valid = true;
+  m.T_w_m = MarkerOn(p, near);
+}
+
+// The markers here have no keyframe views: no observation-quality gate.
+WallOptions AnyView() {
+  WallOptions o;
+  o.min_side_px = 0.0;
+  return o;
+}
+
+RoomDictionary Dictionary() {
+  RoomDictionary d;
+  d.rooms.push_back({1, "corridor", RoomKind::kCorridor, {1, 2, 3, 4}});
+  d.rooms.push_back({2, "office", RoomKind::kRoom, {10, 11, 12, 13, 14}});
+  d.door_markers = {14};
+  return d;
+}
+
+TEST(Rooms, FormFromTheDictionaryOnceOppositeWallsAreMapped) {
+  const RoomDictionary dict = Dictionary();
+  Map map;
+  AddMarker(&map, 1, kNorth, {2.0, 1.0, 1.5});
+  AddMarker(&map, 2, kNorth, {4.0, 1.0, 1.5});
+  UpdateWalls(&map, dict, AnyView());
+  EXPECT_EQ(UpdateRooms(&map, dict, RoomOptions{}), 0);
+  EXPECT_TRUE(map.rooms().empty());  // one side only: no room yet
+  AddMarker(&map, 3, kSouth, {3.0, -3.0, 1.1});
+  UpdateWalls(&map, dict, AnyView());
+  EXPECT_EQ(UpdateRooms(&map, dict, RoomOptions{}), 1);
+  ASSERT_EQ(map.rooms().size(), 1u);
+  const MapRoom& corridor = map.rooms()[0];
+  EXPECT_EQ(corridor.id, 1);
+  EXPECT_EQ(corridor.shape, RoomShape::kTwoWall);
+  EXPECT_EQ(corridor.sides[0], std::vector<int>{map.WallOfMarker(1)});
+  EXPECT_EQ(corridor.sides[1], std::vector<int>{map.WallOfMarker(3)});
+  // mid-plane y = -1, at the mean of the three markers
+  EXPECT_THAT(corridor.centre, IsNearMatrix(Eigen::Vector3d(3.0, -1.0, (1.5 + 1.5 + 1.1) / 3.0), 1e-9));
+
+  // the office: two opposite walls make a two-wall room, four a four-wall room
+  AddMarker(&map, 10, kWest, {0.0, 0.5, 1.2});
+  AddMarker(&map, 11, kEast, {4.0, 0.5, 1.2});
+  AddMarker(&map, 14, kLow, {2.0, -1.0, 1.0});  // a door marker: no wall, no side
+  UpdateWalls(&map, dict, AnyView());
+  UpdateRooms(&map, dict, RoomOptions{});
+  ASSERT_EQ(map.rooms().size(), 2u);
+  EXPECT_EQ(map.rooms()[1].shape, RoomShape::kTwoWall);
+  EXPECT_EQ(map.WallOfMarker(14), -1);
+  AddMarker(&map, 12, kLow, {1.0, -1.0, 1.4});
+  AddMarker(&map, 13, kHigh, {3.0, 2.0, 1.4});
+  UpdateWalls(&map, dict, AnyView());
+  EXPECT_EQ(UpdateRooms(&map, dict, RoomOptions{}), 1);
+  const MapRoom& office = map.rooms()[1];
+  EXPECT_EQ(office.shape, RoomShape::kFourWall);
+  EXPECT_THAT(office.centre.head<2>(), IsNearMatrix(Eigen::Vector2d(2.0, 0.5), 1e-9));
+  // unchanged walls: the node keeps its (refined) centre
+  map.rooms()[1].centre.x() += 0.01;
+  EXPECT_EQ(UpdateRooms(&map, dict, RoomOptions{}), 0);
+  EXPECT_NEAR(map.rooms()[1].centre.x(), 2.01, 1e-12);
+}
+
+TEST(Rooms, NoDictionaryNoRoomsAndBadOptionsAreErrors) {
+  Map map;
+  AddMarker(&map, 1, kNorth, {2.0, 1.0, 1.5});
+  AddMarker(&map, 3, kSouth, {3.0, -3.0, 1.1});
+  UpdateWalls(&map, std::nullopt, AnyView());
+  EXPECT_EQ(map.walls().size(), 2u);
+  EXPECT_EQ(UpdateRooms(&map, RoomDictionary{}, RoomOptions{}), 0);
+  EXPECT_TRUE(map.rooms().empty());
+  RoomOptions bad;
+  bad.max_side_angle_deg = 60.0;
+  EXPECT_THROW(bad.Check(), mhslam::InputError);
+  bad = RoomOptions{};
+  bad.sigma_centre_m = 0.0;
+  EXPECT_THROW(bad.Check(), mhslam::InputError);
+}
+
+// ------------------------------------------------------------------ a corridor graph
+
+// Markers on both walls of a corridor seen with pixel noise by fixed cameras: each
+// wall's plane, fitted through its markers, tilts; the room (opposite walls parallel,
+// the node at their centre) makes them parallel and keeps the centre.
+TEST(RoomCosts, NoisyCorridorWallsBecomeParallel) {
+  const PinholeCamera cam(CameraCalibration{});
+  std::vector<Pose3> cams;  // T_c_w, looking at either wall
+  for (double x : {-0.6, 0.0, 0.6}) {
+    for (int side = 0; side < 2; ++side) {
+      Pose3 T_w_c = Pose3::Identity();
+      const double s = side == 0 ? 1.0 : -1.0;
+      T_w_c.linear() << s, 0, 0, 0, 0, s, 0, -1, 0;
+      T_w_c.translation() = Eigen::Vector3d(x, -1.0, 1.3);
+      cams.push_back(T_w_c.inverse());
+    }
+  }
+  struct TrueMarker {
+    Pose3 T;
+    int wall, cam_side;
+  };
+  std::vector<TrueMarker> truth;
+  for (int i = 0; i < 3; ++i) {
+    truth.push_back({MarkerOn(kNorth, {-0.8 + 0.8 * i, 1.0, 1.2 + 0.05 * i}), 0, 0});
+    truth.push_back({MarkerOn(kSouth, {-0.7 + 0.7 * i, -3.0, 1.3 - 0.05 * i}), 1, 1});
+  }
+  const Eigen::Vector3d anchor(0.0, -1.0, 1.25);
+  auto solve = [&](bool room, Eigen::Vector3d* centre) {
+    std::mt19937 noise(11);
+    std::normal_distribution<double> px(0.0, 1.5);
+    ceres::Problem::Options popts;
+    popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(popts);
+    PoseManifold manifold;
+    ceres::SphereManifold<3> sphere;
+    std::vector<std::array<double, 7>> cam_p(cams.size()), mk_p(truth.size());
+    for (size_t c = 0; c < cams.size(); ++c) {
+      PoseToParams(cams[c], cam_p[c].data());
+      problem.AddParameterBlock(cam_p[c].data(), 7, &manifold);
+      problem.SetParameterBlockConstant(cam_p[c].data());
+    }
+    std::array<std::array<double, 4>, 2> walls{{{0.03, -1.0, 0.0, 1.05}, {0.0, 1.0, 0.02, 2.95}}};
+    for (auto& w : walls) {
+      Eigen::Map<Eigen::Vector3d>(w.data()).normalize();
+      problem.AddParameterBlock(w.data(), 3, &sphere);
+    }
+    for (size_t m = 0; m < truth.size(); ++m) {
+      PoseToParams(truth[m].T, mk_p[m].data());
+      problem.AddParameterBlock(mk_p[m].data(), 7, &manifold);
+      for (size_t c = static_cast<size_t>(truth[m].cam_side); c < cams.size(); c += 2) {
+        std::array<Eigen::Vector2d, 4> obs;
+        const auto corners = MarkerCorners(0.17);
+        for (size_t k = 0; k < 4; ++k) {
+          obs[k] = cam.Project(cams[c] * (truth[m].T * corners[k])) + Eigen::Vector2d(px(noise), px(noise));
+        }
+        problem.AddResidualBlock(new MarkerReprojectionCost(obs, 0.17, 0.8, cam.fx, cam.fy, cam.cx, cam.cy), nullptr,
+                                 cam_p[c].data(), mk_p[m].data());
+      }
+      double* W = walls[static_cast<size_t>(truth[m].wall)].data();
+      problem.AddResidualBlock(new MarkerOnWallCost(M_PI / 180.0, 0.01), nullptr, mk_p[m].data(), W, W + 3);
+    }
+    double eta[3] = {anchor.x(), anchor.y() + 0.1, anchor.z()};
+    if (room) {
+      problem.AddResidualBlock(NewTwoWallRoomCost(anchor, 0.02), nullptr, eta, walls[0].data(), walls[0].data() + 3,
+                               walls[1].data(), walls[1].data() + 3);
+      problem.AddResidualBlock(new OppositeWallsCost(M_PI / 180.0), nullptr, walls[0].data(), walls[1].data());
+    }
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 50;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    *centre = Eigen::Vector3d(eta[0], eta[1], eta[2]);
+    const Eigen::Vector3d na(walls[0][0], walls[0][1], walls[0][2]), nb(walls[1][0], walls[1][1], walls[1][2]);
+    return std::acos(std::clamp(-na.dot(nb), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  Eigen::Vector3d centre0, centre1;
+  const double apart0 = solve(false, &centre0);
+  const double apart1 = solve(true, &centre1);
+  RecordProperty("walls_off_parallel_deg_without", std::to_string(apart0));
+  RecordProperty("walls_off_parallel_deg_with", std::to_string(apart1));
+  EXPECT_GT(apart0, 0.3);           // the noise tilts the walls apart
+  EXPECT_LT(apart1, 0.5 * apart0);  // the room makes them (more) parallel
+  // the node sits at the corridor's centre line, at the anchor
+  EXPECT_THAT(centre1, IsNearMatrix(TwoWallRoomCentre(kNorth.n, kNorth.d, kSouth.n, kSouth.d, anchor), 0.03));
+}
+
+}  // namespace
+}  // namespace mhslam::slam
