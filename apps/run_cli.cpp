@@ -37,6 +37,10 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--features", a->features, "ORB features per frame (default 2000)");
   cmd->add_flag("--no-markers", [a](int64_t) { a->options.use_markers = false; },
                "keypoints only: ignore the markers (two-view start, arbitrary scale)");
+  cmd->add_flag("--no-global-ba", [a](int64_t) { a->options.slam.global_ba = false; },
+               "no final optimisation of the whole map (trajectory.txt from the local adjustments)");
+  cmd->add_flag("--semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = true; },
+               "semantic mode: optimise the whole map when a wall or room is re-visited (experimental)");
   cmd->add_flag("--no-rooms", [a](int64_t) { a->options.slam.room_layer.enabled = false; },
                "semantic mode: walls only, no room nodes (ablation)");
   cmd->add_flag("--no-room-structure", [a](int64_t) { a->options.slam.room_layer.structure = false; },

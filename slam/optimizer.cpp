@@ -73,10 +73,19 @@ double MarkerCornerWeight(const LocalBaOptions& o, double point_weight, int mark
   return std::max(base, f / (1.0 - f) * point_weight / (4.0 * markers));
 }
 
+namespace {
+
+// The adjustment of `local` keyframes (with `fixed` ones held), `points`, `markers`
+// and, in the semantic layer, the walls of those markers and their rooms.
+LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
+                          const std::set<int>& markers, const PinholeCamera& cam, const ScalePyramid& pyramid,
+                          const LocalBaOptions& options, bool global, std::chrono::steady_clock::time_point t0);
+
+}  // namespace
+
 LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam, const ScalePyramid& pyramid,
                                    const LocalBaOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  LocalBaStats stats;
   // Local keyframes: the new one and its best neighbours.
   std::set<int> local{kf_id};
   for (int n : map->keyframe(kf_id).BestCovisible(options.max_local_keyframes - 1)) {
@@ -123,6 +132,52 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     local.erase(local.begin());
   }
 
+  return AdjustWindow(map, local, fixed, points, markers, cam, pyramid, options, false, t0);
+}
+
+LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const ScalePyramid& pyramid,
+                                    const LocalBaOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::set<int> local, fixed, points, markers;
+  for (int k = 0; k < map->num_keyframes(); ++k) {
+    if (!map->keyframe(k).bad) local.insert(k);
+  }
+  if (local.size() < 2) return {};
+  // keyframe 0 (or the oldest) anchors the world frame
+  fixed.insert(*local.begin());
+  local.erase(local.begin());
+  // Points seen from one keyframe only constrain nothing here, and a keyframe with
+  // hardly any observations left would float: held fixed.
+  std::map<int, int> observations;
+  for (int p = 0; p < map->num_points(); ++p) {
+    const MapPoint& mp = map->point(p);
+    if (mp.bad || mp.observations.size() < 2) continue;
+    points.insert(p);
+    for (const auto& [k, idx] : mp.observations) ++observations[k];
+  }
+  for (const auto& [id, m] : map->markers()) {
+    for (const auto& o : m.observations) observations[o.keyframe] += m.valid ? 4 : 0;
+  }
+  for (auto it = local.begin(); it != local.end();) {
+    if (observations[*it] < options.global_min_observations) {
+      fixed.insert(*it);
+      it = local.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  for (const auto& [id, m] : map->markers()) {
+    if (m.valid) markers.insert(id);
+  }
+  return AdjustWindow(map, local, fixed, points, markers, cam, pyramid, options, true, t0);
+}
+
+namespace {
+
+LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
+                          const std::set<int>& markers, const PinholeCamera& cam, const ScalePyramid& pyramid,
+                          const LocalBaOptions& options, bool global, std::chrono::steady_clock::time_point t0) {
+  LocalBaStats stats;
   // Parameter storage: one array for poses and markers, one for points, so the
   // blocks' addresses (by which Ceres orders each elimination group) follow the ids
   // and two runs eliminate in the same order (bit-identical results).
@@ -224,6 +279,7 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
       auto* cost = new MarkerReprojectionCost(obs.corners_undistorted, mm.size, 1.0 / std::sqrt(w), cam.fx,
                                               cam.fy, cam.cx, cam.cy);
       problem.AddResidualBlock(cost, &marker_loss, pose_block(o.keyframe), P);
+      ++stats.marker_factors;
     }
   }
   // The walls, tied to every marker they hold (in the same storage: see above).
@@ -334,15 +390,18 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
   stats.points = static_cast<int>(points.size());
   stats.markers = static_cast<int>(markers.size());
   stats.observations = problem.NumResidualBlocks();
+  stats.point_factors = static_cast<int>(point_residuals.size());
   if (local.empty() || problem.NumResidualBlocks() == 0) {
     delete ordering;
     return stats;
   }
 
   ceres::Solver::Options sopts;
-  sopts.linear_solver_type = ceres::DENSE_SCHUR;
+  // The local window's reduced camera system is small and dense; the whole map's is
+  // large and sparse.
+  sopts.linear_solver_type = global ? ceres::SPARSE_SCHUR : ceres::DENSE_SCHUR;
   sopts.linear_solver_ordering.reset(ordering);
-  sopts.max_num_iterations = options.iterations;
+  sopts.max_num_iterations = global ? options.global_iterations : options.iterations;
   sopts.num_threads = 1;
   sopts.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
@@ -362,6 +421,28 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     ceres::Solve(sopts, &problem, &summary);
   }
 
+  // A local adjustment that throws a keyframe far off (more than half its median scene
+  // depth, or 20 degrees: a weakly constrained new keyframe in a thin map) has failed:
+  // nothing of it is applied.
+  if (!global) {
+    for (const auto& [k, params] : kf_params) {
+      if (!local.count(k)) continue;
+      const KeyFrame& kf = map->keyframe(k);
+      const Pose3 moved = ParamsToPose(params) * kf.T_c_w.inverse();
+      std::vector<double> depths;
+      for (int p : kf.point_of) {
+        if (p >= 0 && !map->point(p).bad) depths.push_back((kf.T_c_w * map->point(p).position).z());
+      }
+      if (depths.empty()) continue;
+      std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
+      const double depth = std::max(depths[depths.size() / 2], 1e-3);
+      if (moved.translation().norm() > 0.5 * depth || RotationAngle(moved.linear()) > 20.0 * M_PI / 180.0) {
+        stats.rejected = true;
+        stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return stats;
+      }
+    }
+  }
   for (const auto& [k, params] : kf_params) {
     if (local.count(k)) map->keyframe(k).T_c_w = ParamsToPose(params);
   }
@@ -386,5 +467,7 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return stats;
 }
+
+}  // namespace
 
 }  // namespace mhslam::slam

@@ -32,6 +32,8 @@ struct LocalBaOptions {
   int max_local_keyframes = 12;  // the new keyframe and its best covisible neighbours
   int max_fixed_keyframes = 20;  // of those seeing the local points from outside
   int iterations = 6;            // before and again after removing outliers
+  int global_iterations = 15;    // GlobalBundleAdjustment's, likewise
+  int global_min_observations = 30;  // ... which holds keyframes with fewer (a marker counts 4)
   double marker_sigma_px = 1.0;  // marker corner measurement sigma
   // UcoSLAM's markersOptWeight / minMarkersForMaxWeight: visible markers carry up to
   // this fraction of the total weight of a view (all of it with this many markers),
@@ -71,13 +73,21 @@ double MarkerCornerWeight(const LocalBaOptions& options, double point_weight, in
 
 struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
-  int observations = 0, outliers_removed = 0;
+  int observations = 0, outliers_removed = 0;  // residual blocks of every kind; point ones removed
+  int point_factors = 0, marker_factors = 0;   // reprojections
   int walls = 0, wall_factors = 0;
   int rooms = 0, room_factors = 0, structure_factors = 0;
+  bool rejected = false;  // the solution threw a keyframe far off: not applied
   double seconds = 0.0;
 };
 
 LocalBaStats LocalBundleAdjustment(Map* map, int keyframe, const PinholeCamera& camera, const ScalePyramid& pyramid,
                                    const LocalBaOptions& options = {});
+
+// The whole map at once (the final optimisation): every keyframe but the first, every
+// point and marker, and in the semantic layer every wall and room, with the same
+// factors as the local adjustment (sparse Schur complement).
+LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& camera, const ScalePyramid& pyramid,
+                                    const LocalBaOptions& options = {});
 
 }  // namespace mhslam::slam

@@ -106,16 +106,32 @@ struct PerFrameTimes {
   double load_s = 0, orb_s = 0, markers_s = 0;
 };
 
+// Every tracked frame, re-expressed through its reference keyframe (TUM lines).
+std::string TrajectoryTum(const System& system) {
+  std::string traj;
+  for (const FrameResult& r : system.results()) {
+    if (r.state == TrackState::kTracking) AppendPoseTum(&traj, r.stamp, system.FramePose(r));
+  }
+  return traj;
+}
+
+nlohmann::json BaJson(const LocalBaStats& b) {
+  return {{"local_keyframes", b.local_keyframes}, {"fixed_keyframes", b.fixed_keyframes}, {"points", b.points},
+          {"markers", b.markers}, {"observations", b.observations}, {"outliers_removed", b.outliers_removed},
+          {"point_factors", b.point_factors}, {"marker_factors", b.marker_factors},
+          {"walls", b.walls}, {"wall_factors", b.wall_factors}, {"rooms", b.rooms}, {"room_factors", b.room_factors},
+          {"structure_factors", b.structure_factors}, {"rejected", b.rejected}, {"ms", b.seconds * 1e3}};
+}
+
 void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System& system,
                   const std::vector<PerFrameTimes>& times, const RunSummary& summary, bool complete) {
   namespace fs = std::filesystem;
   const fs::path dir(opt.out_dir);
   const Map& map = system.map();
-  std::string traj, kfs, tracking;
+  std::string kfs, tracking;
+  const std::string traj = TrajectoryTum(system);
   for (const FrameResult& r : system.results()) {
-    if (r.state != TrackState::kTracking) continue;
-    AppendPoseTum(&traj, r.stamp, system.FramePose(r));
-    AppendPoseTum(&tracking, r.stamp, r.T_w_c);
+    if (r.state == TrackState::kTracking) AppendPoseTum(&tracking, r.stamp, r.T_w_c);
   }
   for (int k = 0; k < map.num_keyframes(); ++k) {
     const KeyFrame& kf = map.keyframe(k);
@@ -228,6 +244,16 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                  {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
                  {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls}, {"rooms", summary.rooms},
                  {"seconds", summary.seconds}, {"fps", summary.fps}};
+  // the final optimisation over the whole map (trajectory_before_global.txt: before it)
+  j["global_ba"] = summary.global_ba.observations ? BaJson(summary.global_ba) : nlohmann::json(nullptr);
+  nlohmann::json loops = nlohmann::json::array();
+  for (const FrameResult& r : system.results()) {
+    if (!r.semantic_loop) continue;
+    loops.push_back({{"frame", r.index}, {"stamp", r.stamp}, {"kind", "semantic"}, {"reason", r.loop_reason},
+                     {"keyframes", r.global_ba.local_keyframes + r.global_ba.fixed_keyframes},
+                     {"ms", r.global_ba.seconds * 1e3}});
+  }
+  j["loops"] = loops;
   nlohmann::json frames = nlohmann::json::array();
   std::vector<double> per_stage[6];
   const auto& res = system.results();
@@ -245,19 +271,10 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"matches", r.matches},
                       {"inliers", r.inliers},
                       {"reference_keyframe", r.reference_keyframe},
-                      {"local_ba", r.keyframe ? nlohmann::json{{"local_keyframes", r.ba.local_keyframes},
-                                                               {"fixed_keyframes", r.ba.fixed_keyframes},
-                                                               {"points", r.ba.points},
-                                                               {"markers", r.ba.markers},
-                                                               {"observations", r.ba.observations},
-                                                               {"outliers_removed", r.ba.outliers_removed},
-                                                               {"walls", r.ba.walls},
-                                                               {"wall_factors", r.ba.wall_factors},
-                                                               {"rooms", r.ba.rooms},
-                                                               {"room_factors", r.ba.room_factors},
-                                                               {"structure_factors", r.ba.structure_factors},
-                                                               {"ms", r.ba.seconds * 1e3}}
-                                              : nlohmann::json()},
+                      {"local_ba", r.keyframe ? BaJson(r.ba) : nlohmann::json()},
+                      {"semantic_loop", r.semantic_loop ? nlohmann::json{{"reason", r.loop_reason},
+                                                                         {"global_ba", BaJson(r.global_ba)}}
+                                                        : nlohmann::json()},
                       {"ms", {{"load", t.load_s * 1e3},
                               {"orb", t.orb_s * 1e3},
                               {"markers", t.markers_s * 1e3},
@@ -307,7 +324,11 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
   slam_options.Check();
   const CameraCalibration& calib = source->calibration();
   calib.Check(source->name());
-  std::filesystem::create_directories(options.out_dir);
+  std::error_code ec;
+  std::filesystem::create_directories(options.out_dir, ec);
+  if (ec || !std::filesystem::is_directory(options.out_dir)) {
+    throw InputError(options.out_dir, 0, "cannot create the output folder" + (ec ? ": " + ec.message() : std::string()));
+  }
 
   Frontend frontend(calib, slam_options.orb, slam_options.markers, options.use_markers);
   System system(calib, slam_options);
@@ -396,6 +417,12 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     } catch (...) {
     }
     throw;
+  }
+  if (!summary.interrupted && slam_options.global_ba) {
+    // the final optimisation; the trajectory before it is kept for comparison
+    WriteFileAtomic((std::filesystem::path(options.out_dir) / "trajectory_before_global.txt").string(),
+                    TrajectoryTum(system));
+    summary.global_ba = system.GlobalOptimise();
   }
   finish(!summary.interrupted);
   return summary;

@@ -35,6 +35,7 @@ struct RunSummary {
   double seconds = 0.0, fps = 0.0;
   bool interrupted = false;  // stopped by SIGINT/SIGTERM (outputs marked incomplete)
   std::string stopped;       // why the input ended early (a truncated bag), if it did
+  LocalBaStats global_ba;    // the final optimisation (none when interrupted)
   double TrackedRatio() const { return frames ? static_cast<double>(tracked) / static_cast<double>(frames) : 0.0; }
 };
 

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <set>
+#include <string>
 
 #include <opencv2/calib3d.hpp>
 
@@ -500,7 +503,7 @@ struct System::Impl {
     r->markers_used = markers_used;
     *T_out = T;
     const int needed = continuous ? opt.min_inliers : 2 * opt.min_inliers;
-    if (continuous && velocity) {
+    if (continuous) {
       // A camera does not jump: a pose far from the motion model is a wrong solution
       // (a flipped marker, or matches to a drifted part of the map); the frame is
       // reported lost rather than put into the trajectory. Frames tracked on points
@@ -509,7 +512,8 @@ struct System::Impl {
       // accelerates a little every frame, each step close to the prediction). Marker
       // corners alone are noisier (a few cm and degrees a frame at 2 m): the looser jump
       // bound of the marker poses.
-      const double frames = std::max(1.0, std::round((stamp - last_tracked_stamp) * calib.fps));
+      // (Without a velocity yet the prediction is the last pose: twice the bounds.)
+      const double frames = std::max(1.0, std::round((stamp - last_tracked_stamp) * calib.fps)) * (velocity ? 1.0 : 2.0);
       const Pose3 d = T * pred.inverse();
       if (markers_used > 0) {
         if (Jumps(T, pred, 2.0 * frames)) return false;
@@ -1018,12 +1022,61 @@ struct System::Impl {
     first_marker_stamp.reset();
     metric = true;
     ref_kf = last_kf = last_kf_index = -1;
+    walled_markers.clear();
+    room_walls.clear();
+    last_loop_kf = -1;
     ++resets;
     for (FrameResult& fr : results) {
       if (fr.state == TrackState::kTracking) fr.state = TrackState::kLost;
       fr.reference_keyframe = -1;
     }
   }
+
+  // Why the walls or rooms just updated reach outside keyframe kf_id's local window (a
+  // semantic loop), or "" when they do not: a marker joined a wall none of whose other
+  // markers a local keyframe sees, or a room formed or changed with a wall that none
+  // of the local keyframes sees a marker of.
+  std::string SemanticLoop(int kf_id, const std::map<int, int>& wall_before, const std::vector<MapRoom>& rooms_before) {
+    std::set<int> window{kf_id};
+    for (int n : map.keyframe(kf_id).BestCovisible(opt.ba.max_local_keyframes - 1)) window.insert(n);
+    std::set<int> seen;  // markers the window sees
+    for (int k : window) {
+      for (const auto& m : map.keyframe(k).features.markers) seen.insert(m.id);
+    }
+    const auto wall_seen = [&](const MapWall& w, int except) {
+      return std::any_of(w.markers.begin(), w.markers.end(), [&](int id) { return id != except && seen.count(id); });
+    };
+    // Only a first join counts (a marker re-placed after drifting, or a wall re-sorted
+    // into a room it was in before, closes nothing new), and loops are at least
+    // kLoopGap keyframes apart.
+    std::string why;
+    for (const auto& [id, m] : map.markers()) {
+      const int w = map.WallOfMarker(id);
+      const auto before = wall_before.find(id);
+      if (w < 0 || (before != wall_before.end() && before->second == w) || !walled_markers.insert(id).second) continue;
+      const MapWall& wall = map.walls()[static_cast<size_t>(w)];
+      if (why.empty() && wall.markers.size() > 1 && !wall_seen(wall, id)) {
+        why = "marker " + std::to_string(id) + " joined wall " + std::to_string(w) + " outside the local window";
+      }
+    }
+    for (const MapRoom& room : map.rooms()) {
+      const auto old = std::find_if(rooms_before.begin(), rooms_before.end(), [&](const MapRoom& r) { return r.id == room.id; });
+      if (old != rooms_before.end() && old->sides == room.sides) continue;
+      for (int w : room.Walls()) {
+        if (!room_walls[room.id].insert(w).second) continue;
+        if (why.empty() && !wall_seen(map.walls()[static_cast<size_t>(w)], -1)) {
+          why = "room " + std::to_string(room.id) + " took wall " + std::to_string(w) + " outside the local window";
+        }
+      }
+    }
+    constexpr int kLoopGap = 5;
+    if (why.empty() || (last_loop_kf >= 0 && kf_id - last_loop_kf < kLoopGap)) return "";
+    last_loop_kf = kf_id;
+    return why;
+  }
+  std::set<int> walled_markers;           // markers that have been on a wall
+  std::map<int, std::set<int>> room_walls;  // walls that have been in each room
+  int last_loop_kf = -1;
 
   void LocalMapping(int kf_id, FrameResult* r) {
     map.UpdateCovisibility(kf_id);
@@ -1032,9 +1085,19 @@ struct System::Impl {
     map.UpdateCovisibility(kf_id);
     Fuse(kf_id);
     map.UpdateCovisibility(kf_id);
+    std::map<int, int> wall_before;
+    for (const auto& [id, m] : map.markers()) wall_before[id] = map.WallOfMarker(id);
+    const std::vector<MapRoom> rooms_before = map.rooms();
     if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
     if (ba_options.rooms) UpdateRooms(&map, *opt.rooms, opt.room_layer);
     if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
+    if (opt.semantic && opt.global_ba && opt.semantic_loops) {
+      r->loop_reason = SemanticLoop(kf_id, wall_before, rooms_before);
+      if (!r->loop_reason.empty()) {
+        r->semantic_loop = true;
+        r->global_ba = GlobalBundleAdjustment(&map, cam, pyramid, ba_options);
+      }
+    }
     last_matches.clear();
     for (int p : map.keyframe(kf_id).point_of) {
       if (p >= 0 && !map.point(p).bad) last_matches.push_back(p);
@@ -1053,6 +1116,14 @@ System::~System() = default;
 const Map& System::map() const { return impl_->map; }
 const std::vector<FrameResult>& System::results() const { return impl_->results; }
 const SlamOptions& System::options() const { return impl_->opt; }
+
+LocalBaStats System::GlobalOptimise() {
+  Impl& m = *impl_;
+  if (!m.opt.global_ba || m.map.num_keyframes() < 2) return {};
+  if (m.opt.semantic) UpdateWalls(&m.map, m.opt.rooms, m.opt.walls);
+  if (m.ba_options.rooms) UpdateRooms(&m.map, *m.opt.rooms, m.opt.room_layer);
+  return GlobalBundleAdjustment(&m.map, m.cam, m.pyramid, m.ba_options);
+}
 
 Pose3 System::FramePose(const FrameResult& r) const {
   if (r.reference_keyframe < 0) return r.T_w_c;

@@ -60,6 +60,11 @@ struct SlamOptions {
   double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
   LocalBaOptions ba;
+  bool global_ba = true;  // GlobalOptimise does something (off: the local adjustments only)
+  // Semantic mode: a wall or room re-visited optimises the whole map. Off by default:
+  // on corridor_small (1 spp) it split walls (0.077 -> 0.107 m ATE), on seq01/seq04
+  // (60 s) it changed little (see the README).
+  bool semantic_loops = false;
   void Check() const;  // throws InputError
 };
 
@@ -75,6 +80,11 @@ struct FrameResult {
   int keypoints = 0, markers_detected = 0, markers_used = 0, matches = 0, inliers = 0;
   double t_track_s = 0.0, t_mapping_s = 0.0;
   LocalBaStats ba;
+  // Semantic loop closure at this keyframe: a marker joined a wall (or a wall a room)
+  // whose other members are outside the local window, so the whole map was optimised.
+  bool semantic_loop = false;
+  std::string loop_reason;
+  LocalBaStats global_ba;
 };
 
 class System {
@@ -92,6 +102,10 @@ class System {
   const SlamOptions& options() const;
   // T_w_c of a tracked frame, re-expressed through its reference keyframe's current pose.
   Pose3 FramePose(const FrameResult& r) const;
+
+  // The final optimisation: the walls and rooms brought up to date (semantic mode) and
+  // one bundle adjustment of the whole map; FramePose follows it.
+  LocalBaStats GlobalOptimise();
 
  private:
   struct Impl;

@@ -296,6 +296,14 @@ TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
   EXPECT_GE(r.summary.TrackedRatio(), 0.8);
   EXPECT_LE(r.se3.stats.rmse, 0.01 * r.path) << "path " << r.path;
   EXPECT_NEAR(r.sim3.alignment.scale, 1.0, 0.05);
+  // the final optimisation of the whole map lowers the error of the local adjustments'
+  const eval::AteResult before = eval::ComputeAte(ReadTrajectory(seq + "/groundtruth.txt"),
+                                                  ReadTrajectory(tmp_->File("corridor") + "/trajectory_before_global.txt"),
+                                                  eval::AteOptions{});
+  RecordProperty("ate_se3_rmse_before_global", std::to_string(before.stats.rmse));
+  EXPECT_LT(r.se3.stats.rmse, before.stats.rmse);
+  EXPECT_GT(r.summary.global_ba.local_keyframes, 50);
+  EXPECT_GT(r.summary.global_ba.points, 1000);
 }
 
 // Keypoints only, on the first 4 s (walking down the corridor): a two-view start.
@@ -353,6 +361,7 @@ TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
   b.min_walls = 2;
   b.margin = 1.0;
   b.max_angle_deg = 2.5;
+  b.max_offset_m = 0.04;  // 3.7 cm measured (1 spp, at the true walls' centres, 12 m long)
   b.rooms = 1;  // the corridor (two-wall); the office has one labelled wall
   ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);
 }
@@ -410,6 +419,11 @@ TEST_F(SlamRun, CliRunWritesOutputsAndRejectsBadInput) {
   EXPECT_TRUE(std::filesystem::exists(out + "/trajectory.txt"));
   EXPECT_EQ(testing::RunCli("run " + tmp_->File("nothing_here") + " -o " + out, nullptr, &err), 2);
   EXPECT_THAT(err, ::testing::HasSubstr("does not exist"));
+  // an output path that is a file: an error naming it, not a crash
+  WriteFileAtomic(tmp_->File("a_file"), "x");
+  EXPECT_EQ(testing::RunCli("run " + seq_ + " -o " + tmp_->File("a_file") + " --frames 5", nullptr, &err), 2);
+  EXPECT_THAT(err, ::testing::HasSubstr("cannot create the output folder"));
+  EXPECT_THAT(err, ::testing::HasSubstr("a_file"));
   EXPECT_EQ(testing::RunCli("run " + seq_ + " -o " + out + " --mode fancy", nullptr, &err), 2);
   EXPECT_THAT(err, ::testing::HasSubstr("unknown mode 'fancy'"));
   EXPECT_EQ(testing::RunCli("run " + seq_ + " -o " + out + " --marker-size -1", nullptr, &err), 2);
