@@ -32,6 +32,15 @@ Eigen::Vector3d Vec3(const std::string& file, const YAML::Node& n, const char* k
   }
 }
 
+// Calls f for each item of the list root[key] (absent or null: none).
+template <typename F>
+void ForEachItem(const YAML::Node& root, const char* key, const std::string& path, F&& f) {
+  const YAML::Node list = root[key];
+  if (!list || list.IsNull()) return;
+  if (!list.IsSequence()) Fail(path, list, std::string(key) + ": expected a list");
+  for (const YAML::Node& item : list) f(item);
+}
+
 double RotationDeg(const Eigen::Matrix3d& R) {
   return std::acos(std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0)) * 180.0 / M_PI;
 }
@@ -124,73 +133,64 @@ SlamMap ReadSlamMap(const std::string& path) {
   }
   if (!root.IsMap()) throw InputError(path, 0, "expected mhslam run's map.yaml (a map with markers, walls)");
   SlamMap map;
-  if (const YAML::Node markers = root["markers"]; markers && !markers.IsNull()) {
-    if (!markers.IsSequence()) Fail(path, markers, "markers: expected a list");
-    for (const YAML::Node& m : markers) {
-      SlamMapMarker mm;
-      try {
-        mm.id = m["id"].as<int>();
-        mm.size = m["size"].as<double>();
-        const YAML::Node T = m["T_w_m"];
-        if (!T || !T["position"] || !T["quaternion_xyzw"]) Fail(path, m, "markers: T_w_m needs position and quaternion_xyzw");
-        const YAML::Node q = T["quaternion_xyzw"];
-        if (!q.IsSequence() || q.size() != 4) Fail(path, q, "T_w_m.quaternion_xyzw: expected [x, y, z, w]");
-        mm.T_w_m = PoseFromPositionQuatXYZW(Vec3(path, T["position"], "T_w_m.position"), q[0].as<double>(),
-                                            q[1].as<double>(), q[2].as<double>(), q[3].as<double>());
-      } catch (const YAML::Exception&) {
-        Fail(path, m, "markers: expected {id, size, T_w_m: {position, quaternion_xyzw}}");
-      }
-      map.markers.push_back(mm);
+  ForEachItem(root, "markers", path, [&](const YAML::Node& m) {
+    SlamMapMarker mm;
+    try {
+      mm.id = m["id"].as<int>();
+      mm.size = m["size"].as<double>();
+      const YAML::Node T = m["T_w_m"];
+      if (!T || !T["position"] || !T["quaternion_xyzw"]) Fail(path, m, "markers: T_w_m needs position and quaternion_xyzw");
+      const YAML::Node q = T["quaternion_xyzw"];
+      if (!q.IsSequence() || q.size() != 4) Fail(path, q, "T_w_m.quaternion_xyzw: expected [x, y, z, w]");
+      mm.T_w_m = PoseFromPositionQuatXYZW(Vec3(path, T["position"], "T_w_m.position"), q[0].as<double>(),
+                                          q[1].as<double>(), q[2].as<double>(), q[3].as<double>());
+    } catch (const YAML::Exception&) {
+      Fail(path, m, "markers: expected {id, size, T_w_m: {position, quaternion_xyzw}}");
     }
-  }
-  if (const YAML::Node walls = root["walls"]; walls && !walls.IsNull()) {
-    if (!walls.IsSequence()) Fail(path, walls, "walls: expected a list");
-    for (const YAML::Node& w : walls) {
-      WallPlane p;
-      try {
-        p.id = w["id"].as<std::string>();
-        const YAML::Node plane = w["plane"];
-        if (!plane || !plane.IsSequence() || plane.size() != 4) Fail(path, w, "walls: plane: expected [nx, ny, nz, d]");
-        const Eigen::Vector3d n(plane[0].as<double>(), plane[1].as<double>(), plane[2].as<double>());
-        if (!(n.norm() > 1e-9)) Fail(path, plane, "walls: plane normal is zero");
-        p.normal = n.normalized();
-        p.d = plane[3].as<double>() / n.norm();
-        p.centre = w["centre"] ? Vec3(path, w["centre"], "walls: centre") : Eigen::Vector3d(-p.d * p.normal);
-      } catch (const YAML::Exception&) {
-        Fail(path, w, "walls: expected {id, plane: [nx, ny, nz, d], centre: [x, y, z]}");
-      }
-      map.walls.push_back(p);
+    map.markers.push_back(mm);
+  });
+  ForEachItem(root, "walls", path, [&](const YAML::Node& w) {
+    WallPlane p;
+    try {
+      p.id = w["id"].as<std::string>();
+      const YAML::Node plane = w["plane"];
+      if (!plane || !plane.IsSequence() || plane.size() != 4) Fail(path, w, "walls: plane: expected [nx, ny, nz, d]");
+      const Eigen::Vector3d n(plane[0].as<double>(), plane[1].as<double>(), plane[2].as<double>());
+      if (!(n.norm() > 1e-9)) Fail(path, plane, "walls: plane normal is zero");
+      p.normal = n.normalized();
+      p.d = plane[3].as<double>() / n.norm();
+      p.centre = w["centre"] ? Vec3(path, w["centre"], "walls: centre") : Eigen::Vector3d(-p.d * p.normal);
+    } catch (const YAML::Exception&) {
+      Fail(path, w, "walls: expected {id, plane: [nx, ny, nz, d], centre: [x, y, z]}");
     }
-  }
-  if (const YAML::Node rooms = root["rooms"]; rooms && !rooms.IsNull()) {
-    if (!rooms.IsSequence()) Fail(path, rooms, "rooms: expected a list");
-    for (const YAML::Node& r : rooms) {
-      SlamMapRoom room;
-      try {
-        room.id = r["id"].as<int>();
-        room.name = r["name"] ? r["name"].as<std::string>() : "";
-        room.kind = r["kind"].as<std::string>();
-        if (room.kind != "two-wall" && room.kind != "four-wall") {
-          Fail(path, r["kind"], "rooms: kind must be two-wall or four-wall, got '" + room.kind + "'");
-        }
-        room.centre = Vec3(path, r["centre"], "rooms: centre");
-        room.anchor = r["anchor"] ? Vec3(path, r["anchor"], "rooms: anchor") : room.centre;
-        const YAML::Node sides = r["sides"];
-        const size_t expected = room.kind == "two-wall" ? 2 : 4;
-        if (!sides || !sides.IsSequence() || sides.size() != expected) {
-          Fail(path, r, "rooms: sides: expected " + std::to_string(expected) + " lists of wall ids for a " + room.kind + " room");
-        }
-        for (const YAML::Node& side : sides) {
-          if (!side.IsSequence() || side.size() == 0) Fail(path, side, "rooms: sides: expected a non-empty list of wall ids");
-          room.sides.emplace_back();
-          for (const YAML::Node& w : side) room.sides.back().push_back(w.as<std::string>());
-        }
-      } catch (const YAML::Exception&) {
-        Fail(path, r, "rooms: expected {id, name, kind, centre: [x, y, z], anchor: [x, y, z], sides: [[ids], ...]}");
+    map.walls.push_back(p);
+  });
+  ForEachItem(root, "rooms", path, [&](const YAML::Node& r) {
+    SlamMapRoom room;
+    try {
+      room.id = r["id"].as<int>();
+      room.name = r["name"] ? r["name"].as<std::string>() : "";
+      room.kind = r["kind"].as<std::string>();
+      if (room.kind != "two-wall" && room.kind != "four-wall") {
+        Fail(path, r["kind"], "rooms: kind must be two-wall or four-wall, got '" + room.kind + "'");
       }
-      map.rooms.push_back(room);
+      room.centre = Vec3(path, r["centre"], "rooms: centre");
+      room.anchor = r["anchor"] ? Vec3(path, r["anchor"], "rooms: anchor") : room.centre;
+      const YAML::Node sides = r["sides"];
+      const size_t expected = room.kind == "two-wall" ? 2 : 4;
+      if (!sides || !sides.IsSequence() || sides.size() != expected) {
+        Fail(path, r, "rooms: sides: expected " + std::to_string(expected) + " lists of wall ids for a " + room.kind + " room");
+      }
+      for (const YAML::Node& side : sides) {
+        if (!side.IsSequence() || side.size() == 0) Fail(path, side, "rooms: sides: expected a non-empty list of wall ids");
+        room.sides.emplace_back();
+        for (const YAML::Node& w : side) room.sides.back().push_back(w.as<std::string>());
+      }
+    } catch (const YAML::Exception&) {
+      Fail(path, r, "rooms: expected {id, name, kind, centre: [x, y, z], anchor: [x, y, z], sides: [[ids], ...]}");
     }
-  }
+    map.rooms.push_back(room);
+  });
   return map;
 }
 

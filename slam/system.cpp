@@ -1085,13 +1085,17 @@ struct System::Impl {
     map.UpdateCovisibility(kf_id);
     Fuse(kf_id);
     map.UpdateCovisibility(kf_id);
-    std::map<int, int> wall_before;
-    for (const auto& [id, m] : map.markers()) wall_before[id] = map.WallOfMarker(id);
-    const std::vector<MapRoom> rooms_before = map.rooms();
+    const bool loops = opt.semantic && opt.global_ba && opt.semantic_loops;
+    std::map<int, int> wall_before;  // the walls and rooms before this keyframe's update
+    std::vector<MapRoom> rooms_before;
+    if (loops) {
+      for (const auto& [id, m] : map.markers()) wall_before[id] = map.WallOfMarker(id);
+      rooms_before = map.rooms();
+    }
     if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
     if (ba_options.rooms) UpdateRooms(&map, *opt.rooms, opt.room_layer);
     if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
-    if (opt.semantic && opt.global_ba && opt.semantic_loops) {
+    if (loops) {
       r->loop_reason = SemanticLoop(kf_id, wall_before, rooms_before);
       if (!r->loop_reason.empty()) {
         r->semantic_loop = true;

@@ -87,6 +87,14 @@ class EvalRun : public ::testing::Test {
                     na.y(), na.z(), -na.dot(ca), Vec(ca).c_str());
       map += b;
     }
+    // the corridor's room: 4 cm off the centre line across the corridor and 1 m along
+    // it (which does not count: the markers place a corridor's centre along it)
+    for (const GtRoom& r : truth.rooms) {
+      if (r.id != 1) continue;
+      const Eigen::Vector3d off = r.centre + Eigen::Vector3d(1.0, 0.04, 0.0);
+      map += "rooms:\n  - {id: 1, name: corridor, kind: two-wall, centre: " + Vec(A_ * off) + ", anchor: " +
+             Vec(A_ * r.centre) + ", sides: [[corridor/north], [corridor/south]]}\n";
+    }
     WriteFileAtomic(dir + "/map.yaml", map);
     return dir;
   }
@@ -151,6 +159,16 @@ TEST_F(EvalRun, RecoversTheKnownTrajectoryMarkerAndWallErrors) {
   }
   EXPECT_EQ(found, 2);
 
+  // the room: 4 cm across the corridor against the truth; against the LiDAR planes
+  // matched to its walls (one of them turned 2 deg), about the same
+  ASSERT_TRUE(m.rooms_truth.has_value());
+  ASSERT_EQ(m.rooms_truth->matched.size(), 1u);
+  EXPECT_NEAR(m.rooms_truth->matched[0].centre_m, 0.04, 1e-6);
+  EXPECT_DOUBLE_EQ(*m.rooms_truth->precision, 1.0);
+  ASSERT_TRUE(m.rooms_lidar.has_value());
+  ASSERT_EQ(m.rooms_lidar->matched.size(), 1u);
+  EXPECT_NEAR(m.rooms_lidar->matched[0].centre_m, 0.04, 0.03);
+
   // metrics.json carries the same figures
   const auto j = nlohmann::json::parse(FormatRunMetricsJson(m));
   EXPECT_EQ(j["markers"]["mapped"], m.markers.size());
@@ -189,6 +207,20 @@ TEST_F(EvalRun, TableTwoBoldsTheLowerRmsePerSequence) {
   // two seeds of one mode: mean +- std over the runs
   const std::string seeds = FormatAteTable({ra, ra, rb}, TableFormat::kMarkdown);
   EXPECT_NE(seeds.find(" ± "), std::string::npos) << seeds;
+}
+
+TEST_F(EvalRun, BadRoomsInTheMapAreNamed) {
+  const std::string path = tmp_.File("bad_map.yaml");
+  WriteFileAtomic(path, "version: 1\nrooms:\n  - {id: 1, kind: triangle, centre: [0, 0, 0], sides: [[0], [1]]}\n");
+  try {
+    ReadSlamMap(path);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad_map.yaml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("two-wall or four-wall"), std::string::npos) << e.what();
+  }
+  WriteFileAtomic(path, "version: 1\nrooms:\n  - {id: 1, kind: four-wall, centre: [0, 0, 0], sides: [[0], [1]]}\n");
+  EXPECT_THROW(ReadSlamMap(path), InputError);
 }
 
 TEST_F(EvalRun, MissingFilesAreNamed) {
