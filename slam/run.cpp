@@ -1,7 +1,10 @@
 #include "slam/run.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <cmath>
+#include <cstdint>
 #include <csignal>
 #include <limits>
 #include <chrono>
@@ -24,6 +27,24 @@ namespace mhslam::slam {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// A distinct colour per wall id (golden-angle hues).
+std::array<unsigned char, 3> WallColour(int wall) {
+  const double h = std::fmod(wall * 137.508, 360.0) / 60.0;
+  const double x = 1.0 - std::abs(std::fmod(h, 2.0) - 1.0);
+  const int sector = static_cast<int>(h);
+  double r = 0, g = 0, b = 0;
+  switch (sector) {
+    case 0: r = 1, g = x; break;
+    case 1: r = x, g = 1; break;
+    case 2: g = 1, b = x; break;
+    case 3: g = x, b = 1; break;
+    case 4: r = x, b = 1; break;
+    default: r = 1, b = x; break;
+  }
+  auto c = [](double v) { return static_cast<unsigned char>(40 + 215 * v); };
+  return {c(r), c(g), c(b)};
+}
 
 void AppendVec3(std::string* y, const Eigen::Vector3d& v) {
   for (int i = 0; i < 3; ++i) {
@@ -141,6 +162,13 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   WriteFileAtomic((dir / "keyframes.txt").string(), kfs);
   WriteFileAtomic((dir / "trajectory_tracking.txt").string(), tracking);
 
+  // The points on each wall (none in baseline mode: no walls).
+  const std::vector<int> point_wall = AssignPointsToWalls(map);
+  std::map<int, int> wall_points;
+  for (int w : point_wall) {
+    if (w >= 0) ++wall_points[w];
+  }
+
   // map.yaml
   std::string y = "# mhslam map (" + std::string(SlamModeName(opt.mode)) + " mode); poses T_w_x, world = first keyframe's camera\n";
   y += "version: 1\nsource: \"" + source.name() + "\"\nmode: " + SlamModeName(opt.mode) + "\n";
@@ -177,7 +205,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
     AppendDouble(&y, w.d);
     y += "], centre: [";
     AppendVec3(&y, c);
-    y += "], room: " + std::to_string(w.room) + ", markers: [";
+    y += "], room: " + std::to_string(w.room) + ", points: " + std::to_string(wall_points[w.id]) + ", markers: [";
     for (size_t i = 0; i < w.markers.size(); ++i) y += (i ? ", " : "") + std::to_string(w.markers[i]);
     y += "]}\n";
   }
@@ -211,7 +239,8 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   }
   WriteFileAtomic((dir / "map.yaml").string(), y);
 
-  // map.ply: binary little-endian points, grey (coloured by wall in semantic mode).
+  // map.ply: binary little-endian points, grey; in semantic mode the points on a wall
+  // in its wall's colour (and the wall id as a property).
   std::string body;
   int n = 0;
   for (int p = 0; p < map.num_points(); ++p) {
@@ -220,14 +249,17 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
     const float xyz[3] = {static_cast<float>(mp.position.x()), static_cast<float>(mp.position.y()),
                           static_cast<float>(mp.position.z())};
     body.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
-    const unsigned char rgb[3] = {160, 160, 160};
-    body.append(reinterpret_cast<const char*>(rgb), sizeof rgb);
+    const int wall = point_wall[static_cast<size_t>(p)];
+    const std::array<unsigned char, 3> rgb = wall < 0 ? std::array<unsigned char, 3>{160, 160, 160} : WallColour(wall);
+    body.append(reinterpret_cast<const char*>(rgb.data()), rgb.size());
+    const int32_t wall_id = wall;
+    body.append(reinterpret_cast<const char*>(&wall_id), sizeof wall_id);
     ++n;
   }
   std::string ply = "ply\nformat binary_little_endian 1.0\ncomment mhslam map points, world frame\nelement vertex " +
                     std::to_string(n) +
                     "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar "
-                    "green\nproperty uchar blue\nend_header\n";
+                    "green\nproperty uchar blue\nproperty int wall\nend_header\n";
   WriteFileAtomic((dir / "map.ply").string(), ply + body);
 
   // stats.json

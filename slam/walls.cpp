@@ -38,6 +38,29 @@ double WallSigmaScale(double full_weight_side_px, double best_side_px) {
   return best_side_px >= full_weight_side_px ? 1.0 : full_weight_side_px / std::max(best_side_px, 1.0);
 }
 
+std::vector<int> AssignPointsToWalls(const Map& map, double max_distance_m, double max_reach_m) {
+  std::vector<int> wall_of(static_cast<size_t>(map.num_points()), -1);
+  for (int p = 0; p < map.num_points(); ++p) {
+    const MapPoint& mp = map.point(p);
+    if (mp.bad) continue;
+    double best = max_distance_m;
+    for (const MapWall& w : map.walls()) {
+      if (w.markers.empty()) continue;
+      const double distance = std::abs(w.normal.dot(mp.position) + w.d);
+      if (distance > best) continue;
+      const Eigen::Vector3d on_plane = mp.position - (w.normal.dot(mp.position) + w.d) * w.normal;
+      const bool reached = std::any_of(w.markers.begin(), w.markers.end(), [&](int id) {
+        const MapMarker* m = map.FindMarker(id);
+        return m && m->valid && (m->T_w_m.translation() - on_plane).norm() <= max_reach_m;
+      });
+      if (!reached) continue;
+      best = distance;
+      wall_of[static_cast<size_t>(p)] = w.id;
+    }
+  }
+  return wall_of;
+}
+
 bool FitWall(const Map& map, MapWall* w) {
   Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
   int count = 0;

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <optional>
+#include <vector>
 
 #include "slam/map.h"
 #include "slam/room_dictionary.h"
@@ -37,6 +38,12 @@ struct WallOptions {
 // Assigns the valid markers that have no wall yet (and re-places those that drifted
 // off theirs). Returns the number of walls whose membership changed.
 int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const WallOptions& options);
+
+// Map points on the walls (paper III-B): a good point within max_distance_m of a
+// wall's plane and within max_reach_m (along the plane) of one of its markers belongs
+// to it (the nearest plane when several qualify). Returns each point's wall id, -1 for
+// none, indexed by point id.
+std::vector<int> AssignPointsToWalls(const Map& map, double max_distance_m = 0.05, double max_reach_m = 2.0);
 
 // The marker-to-wall factor's sigma scale for a marker seen at best this large (>= 1).
 double WallSigmaScale(double full_weight_side_px, double best_side_px);

@@ -1,6 +1,7 @@
 // The SLAM core: analytic Jacobians of the bundle-adjustment costs against numeric
 // differentiation, pose refinement on known geometry, and the whole run on a rendered
 // sequence (tracked ratio, ATE against the ground truth, repeatability).
+#include <cstring>
 #include <filesystem>
 #include <random>
 
@@ -319,6 +320,24 @@ struct SemanticBounds {
   double max_room_centre_m = 0.10;
 };
 
+// The points of a run's map.ply on a wall (its `wall` property >= 0).
+size_t PointsOnWalls(const std::string& run) {
+  const std::string ply = ReadFile(run + "/map.ply");
+  const size_t header_end = ply.find("end_header\n");
+  EXPECT_NE(ply.find("property int wall"), std::string::npos);
+  const size_t vertices = std::stoul(ply.substr(ply.find("element vertex ") + 15));
+  constexpr size_t kStride = 3 * sizeof(float) + 3 + sizeof(int32_t);
+  const char* data = ply.data() + header_end + 11;
+  EXPECT_EQ(ply.size() - header_end - 11, vertices * kStride);
+  size_t on = 0;
+  for (size_t i = 0; i < vertices; ++i) {
+    int32_t wall;
+    std::memcpy(&wall, data + i * kStride + 3 * sizeof(float) + 3, sizeof wall);
+    on += wall >= 0 ? 1 : 0;
+  }
+  return on;
+}
+
 void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, const std::string& sem_out,
                          const SemanticBounds& b) {
   const CutResult base = RunCut(seq, base_out, true, SlamMode::kBaseline);
@@ -337,6 +356,9 @@ void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, co
   EXPECT_LE(*m.walls_truth->median_offset_m, b.max_offset_m);
   ASSERT_TRUE(m.walls_lidar.has_value());
   EXPECT_EQ(m.walls_lidar->matched.size(), m.walls_truth->matched.size());
+  // map points on the walls (the posters and plaster around the markers)
+  EXPECT_GT(PointsOnWalls(sem_out), 20u);
+  EXPECT_EQ(PointsOnWalls(base_out), 0u);
   EXPECT_EQ(sem.summary.rooms, b.rooms);
   EXPECT_EQ(base.summary.rooms, 0u);
   if (b.rooms == 0) return;
