@@ -191,25 +191,21 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
       for (int id : w.markers) outer_markers += markers.count(id) || !options.wall_outer_anchors ? 0 : 1;
     }
   }
-  // Rooms with a local wall, and their walls outside the window (held fixed).
-  std::vector<int> rooms, outer_walls;
+  // Rooms all of whose walls are in the adjustment (tied to walls held fixed outside the
+  // window, a room would bend it, as outer markers do: the final optimisation ties them).
+  std::vector<int> rooms;
   if (options.walls && options.rooms) {
     const std::set<int> local_walls(walls.begin(), walls.end());
-    std::set<int> outer;
     for (size_t r = 0; r < map->rooms().size(); ++r) {
       const std::vector<int> room_walls = map->rooms()[r].Walls();
-      const auto is_local = [&](int w) { return local_walls.count(w) > 0; };
-      if (std::none_of(room_walls.begin(), room_walls.end(), is_local)) continue;
-      if (!options.room_outer_walls && !std::all_of(room_walls.begin(), room_walls.end(), is_local)) continue;
-      rooms.push_back(static_cast<int>(r));
-      for (int w : room_walls) {
-        if (!local_walls.count(w)) outer.insert(w);
+      if (!room_walls.empty() &&
+          std::all_of(room_walls.begin(), room_walls.end(), [&](int w) { return local_walls.count(w) > 0; })) {
+        rooms.push_back(static_cast<int>(r));
       }
     }
-    outer_walls.assign(outer.begin(), outer.end());
   }
   std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size() + outer_markers +
-                                                  walls.size() + outer_walls.size() + rooms.size());
+                                                  walls.size() + rooms.size());
   std::vector<std::array<double, 3>> point_storage(points.size());
   size_t next_pose = 0, next_point = 0;
   std::map<int, double*> kf_params, mk_params, pt_params;
@@ -320,15 +316,6 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
   // The rooms: node, wall-to-room factors over one wall of each side, structure.
   std::map<int, double*> wall_block;
   for (size_t i = 0; i < walls.size(); ++i) wall_block[walls[i]] = wall_params[i];
-  for (int wid : outer_walls) {
-    const MapWall& w = map->walls()[static_cast<size_t>(wid)];
-    double* W = wall_block[wid] = pose_storage[next_pose++].data();
-    W[0] = w.normal.x(), W[1] = w.normal.y(), W[2] = w.normal.z(), W[3] = w.d;
-    problem.AddParameterBlock(W, 3, &sphere);
-    problem.AddParameterBlock(W + 3, 1);
-    problem.SetParameterBlockConstant(W);
-    problem.SetParameterBlockConstant(W + 3);
-  }
   ceres::HuberLoss centre_loss(std::sqrt(options.room_centre_chi2));
   ceres::HuberLoss structure_loss(std::sqrt(options.room_structure_chi2));
   const double sigma_structure = options.room_sigma_structure_deg * M_PI / 180.0;

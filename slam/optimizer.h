@@ -54,11 +54,10 @@ struct LocalBaOptions {
   // factor bends the window instead (corridor_small: ATE 0.10 -> 1.5 m); long-range
   // wall constraints belong to a global optimisation.
   bool wall_outer_anchors = false;
-  // Rooms (slam/rooms.h) with a wall among the adjustment's walls join it: the room
-  // node and its wall-to-room factors, and (room_structure) the parallel and
-  // perpendicular wall factors. A room's walls outside the window enter held fixed.
+  // Rooms (slam/rooms.h) all of whose walls are among the adjustment's join it: the
+  // room node and its wall-to-room factors, and (room_structure) the parallel and
+  // perpendicular wall factors.
   bool rooms = false;
-  bool room_outer_walls = false;  // off: a room joins only when all its walls are local
   double room_sigma_centre_m = 0.02;
   double room_centre_chi2 = 7.815;
   bool room_structure = true;
