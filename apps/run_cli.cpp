@@ -39,6 +39,10 @@ void AddRunCommand(CLI::App& app) {
                "keypoints only: ignore the markers (two-view start, arbitrary scale)");
   cmd->add_flag("--no-global-ba", [a](int64_t) { a->options.slam.global_ba = false; },
                "no final optimisation of the whole map (trajectory.txt from the local adjustments)");
+  cmd->add_flag("--loops", [a](int64_t) { a->options.slam.loop_closing = true; },
+               "marker loop closure: pose graph + global BA when an old marker is seen again (experimental)");
+  cmd->add_flag("--bridge", [a](int64_t) { a->options.slam.bridge = true; },
+               "lost 3 s in unmapped space: re-start tracking in the same map at the extrapolated pose (experimental)");
   cmd->add_flag("--semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = true; },
                "semantic mode: optimise the whole map when a wall or room is re-visited (experimental)");
   cmd->add_flag("--no-rooms", [a](int64_t) { a->options.slam.room_layer.enabled = false; },
@@ -61,9 +65,9 @@ void AddRunCommand(CLI::App& app) {
     const slam::RunSummary s = slam::RunSlam(source.get(), a->options);
     std::fprintf(stderr,
                  "run: %zu frames (%zu skipped), %zu tracked (%.1f %%), %zu lost; %zu keyframes, %zu points, %zu "
-                 "markers, %zu walls, %zu rooms; %.1f s (%.1f frames/s) -> %s\n",
+                 "markers, %zu walls, %zu rooms, %zu loops (%zu corrected); %.1f s (%.1f frames/s) -> %s\n",
                  s.frames, s.skipped, s.tracked, 100.0 * s.TrackedRatio(), s.lost, s.keyframes, s.points, s.markers,
-                 s.walls, s.rooms, s.seconds, s.fps, a->options.out_dir.c_str());
+                 s.walls, s.rooms, s.loops, s.loops_applied, s.seconds, s.fps, a->options.out_dir.c_str());
   });
 }
 

@@ -11,6 +11,7 @@ add_library(mhslam_slam
   marker_detector.cpp
   optimizer.cpp
   orb_extractor.cpp
+  pose_graph.cpp
   room_dictionary.cpp
   run.cpp
   se3.cpp

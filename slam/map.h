@@ -25,6 +25,14 @@ struct KeyFrame {
   std::vector<int> point_of;     // map point id observed by each keypoint, or -1
   std::map<int, int> covisible;  // keyframe id -> shared points + 10 x shared markers
   bool bad = false;
+  // The first keyframe of a segment re-started after tracking was lost in unmapped
+  // space: placed where the camera was guessed to be (SlamOptions::bridge_after_s), so
+  // its link to the keyframe before is weak.
+  bool segment_start = false;
+  // Tracking was lost and resumed (relocalised, or a segment re-started) since the
+  // previous keyframe: the relative pose to it may hold a jump, so the pose graph links
+  // the two weakly and a loop's correction goes mostly there.
+  bool weak_link = false;
 
   Eigen::Vector3d Centre() const { return T_c_w.inverse().translation(); }
   int TrackedPoints(const class Map& map, int min_observations) const;

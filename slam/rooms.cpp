@@ -52,6 +52,34 @@ bool RoomCentreFromWalls(const Map& map, const MapRoom& room, Eigen::Vector3d* c
   return centre->allFinite();
 }
 
+bool RoomAnchor(const Map& map, const MapRoom& room, Eigen::Vector3d* anchor) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (int wid : room.Walls()) {
+    for (int mid : map.walls()[static_cast<size_t>(wid)].markers) {
+      const MapMarker* m = map.FindMarker(mid);
+      if (m && m->valid) sum += m->T_w_m.translation(), ++count;
+    }
+  }
+  if (count == 0) return false;
+  *anchor = sum / count;
+  return true;
+}
+
+void RefitRooms(Map* map) {
+  for (MapRoom& room : map->rooms()) {
+    Eigen::Vector3d anchor, centre;
+    if (!RoomAnchor(*map, room, &anchor)) continue;
+    const Eigen::Vector3d old_anchor = room.anchor;
+    room.anchor = anchor;
+    if (RoomCentreFromWalls(*map, room, &centre)) {
+      room.centre = centre;
+    } else {
+      room.anchor = old_anchor;
+    }
+  }
+}
+
 int UpdateRooms(Map* map, const RoomDictionary& dictionary, const RoomOptions& o) {
   const double cos_max = std::cos(o.max_side_angle_deg * M_PI / 180.0);
   const double sin_max = std::sin(o.max_side_angle_deg * M_PI / 180.0);
@@ -92,16 +120,7 @@ int UpdateRooms(Map* map, const RoomDictionary& dictionary, const RoomOptions& o
     } else {
       continue;  // no opposite walls yet
     }
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    int count = 0;
-    for (int wid : room.Walls()) {
-      for (int mid : map->walls()[static_cast<size_t>(wid)].markers) {
-        const MapMarker* m = map->FindMarker(mid);
-        if (m && m->valid) sum += m->T_w_m.translation(), ++count;
-      }
-    }
-    if (count == 0) continue;
-    room.anchor = sum / count;
+    if (!RoomAnchor(*map, room, &room.anchor)) continue;
     const auto old = std::find_if(map->rooms().begin(), map->rooms().end(), [&](const MapRoom& r) { return r.id == entry.id; });
     const bool same = old != map->rooms().end() && old->shape == room.shape && old->sides == room.sides;
     if (same) {

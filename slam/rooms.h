@@ -40,4 +40,12 @@ int UpdateRooms(Map* map, const RoomDictionary& rooms, const RoomOptions& option
 // when a wall of a needed side is missing.
 bool RoomCentreFromWalls(const Map& map, const MapRoom& room, Eigen::Vector3d* centre);
 
+// The anchor c of core/room_geometry.h: the mean centre of the room's walls' markers;
+// false when none is mapped.
+bool RoomAnchor(const Map& map, const MapRoom& room, Eigen::Vector3d* anchor);
+
+// Every room's anchor and centre recomputed from its walls as they are now (after the
+// map was moved, by a loop correction).
+void RefitRooms(Map* map);
+
 }  // namespace mhslam::slam

@@ -275,10 +275,30 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
                  {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
                  {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls}, {"rooms", summary.rooms},
+                 {"loops", summary.loops}, {"loops_applied", summary.loops_applied}, {"resets", summary.resets},
                  {"seconds", summary.seconds}, {"fps", summary.fps}};
   // the final optimisation over the whole map (trajectory_before_global.txt: before it)
   j["global_ba"] = summary.global_ba.observations ? BaJson(summary.global_ba) : nlohmann::json(nullptr);
   nlohmann::json loops = nlohmann::json::array();
+  for (const LoopEvent& l : system.loops()) {
+    loops.push_back({{"frame", l.frame},
+                     {"stamp", l.stamp},
+                     {"kind", l.kind},
+                     {"verdict", l.verdict},
+                     {"applied", l.applied},
+                     {"keyframe", l.keyframe},
+                     {"markers", l.markers},
+                     {"old_keyframes", l.old_keyframes},
+                     {"path_m", l.path_m},
+                     {"correction_m", l.correction_m},
+                     {"correction_deg", l.correction_deg},
+                     {"fused_points", l.fused_points},
+                     {"pose_graph", {{"keyframes", l.pose_graph.keyframes},
+                                     {"fixed", l.pose_graph.fixed},
+                                     {"edges", l.pose_graph.edges},
+                                     {"ms", l.pose_graph.seconds * 1e3}}},
+                     {"global_ba", l.global_ba.observations ? BaJson(l.global_ba) : nlohmann::json(nullptr)}});
+  }
   for (const FrameResult& r : system.results()) {
     if (!r.semantic_loop) continue;
     loops.push_back({{"frame", r.index}, {"stamp", r.stamp}, {"kind", "semantic"}, {"reason", r.loop_reason},
@@ -403,6 +423,12 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     summary.walls = 0;
     for (const MapWall& w : system.map().walls()) summary.walls += w.markers.empty() ? 0 : 1;
     summary.rooms = system.map().rooms().size();
+    summary.resets = static_cast<size_t>(system.resets());
+    summary.loops = summary.loops_applied = 0;
+    for (const LoopEvent& l : system.loops()) {
+      summary.loops += l.verdict.rfind("rejected", 0) == 0 ? 0 : 1;
+      summary.loops_applied += l.applied ? 1 : 0;
+    }
     WriteOutputs(options, *source, system, times, summary, complete);
   };
 

@@ -36,6 +36,8 @@ struct RunSummary {
   bool interrupted = false;  // stopped by SIGINT/SIGTERM (outputs marked incomplete)
   std::string stopped;       // why the input ended early (a truncated bag), if it did
   LocalBaStats global_ba;    // the final optimisation (none when interrupted)
+  size_t resets = 0;                    // maps dropped (lost while too small) and restarted
+  size_t loops = 0, loops_applied = 0;  // marker loops accepted (applied or consistent), applied
   double TrackedRatio() const { return frames ? static_cast<double>(tracked) / static_cast<double>(frames) : 0.0; }
 };
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include <opencv2/calib3d.hpp>
@@ -79,6 +80,12 @@ void SlamOptions::Check() const {
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }
+  if (loop_min_keyframes < 1 || !(loop_min_side_px >= 0.0)) {
+    throw InputError("loop_min_keyframes must be >= 1 and loop_min_side_px >= 0");
+  }
+  if (!(loop_max_correction_m > 0.0) || !(loop_max_correction_ratio >= 0.0) || !(loop_max_correction_deg > 0.0)) {
+    throw InputError("loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0");
+  }
 }
 
 struct System::Impl {
@@ -98,6 +105,7 @@ struct System::Impl {
   int last_kf_index = -1;
   std::vector<int> recent_points;
   std::vector<int> local_kfs, local_points;
+  std::set<int> local_kf_set;
   std::vector<int> point_tag;      // per map point: frame index it was last put in a list
   struct InitReference {
     int index;
@@ -139,19 +147,86 @@ struct System::Impl {
     return std::clamp(level, 0, pyramid.levels() - 1);
   }
 
+  // A mapped marker in the old part of the map: seen again, it closes a loop.
+  // Old means: its last observation is at least loop_min_keyframes keyframes back, and
+  // none of the keyframes that saw it is covisible with the tracking reference keyframe
+  // (by points or markers) or in the local map (its spatial neighbours: a revisit with
+  // drift small enough for tracking to take it up is left to tracking).
+  bool LoopPending(const MapMarker& mm) const {
+    if (!opt.loop_closing || !metric || !mm.valid || mm.observations.empty() || last_kf < 0 || ref_kf < 0) return false;
+    if (loop_released.count(mm.id)) return false;
+    if (mm.observations.back().keyframe < segment_start_kf) return true;  // seen before a re-start only
+    if (last_kf - mm.observations.back().keyframe < opt.loop_min_keyframes) return false;
+    const KeyFrame& ref = map.keyframe(ref_kf);
+    return std::none_of(mm.observations.begin(), mm.observations.end(), [&](const MarkerObservationRef& o) {
+      return o.keyframe == ref_kf || ref.covisible.count(o.keyframe) > 0 || local_kf_set.count(o.keyframe) > 0;
+    });
+  }
+  // Whether tracking may use a marker: mapped, and not a pending loop while the track is
+  // continuous (after a loss, any mapped marker may place the camera).
+  bool Usable(const MapMarker* mm) const { return mm && mm->valid && !held_markers.count(mm->id); }
+  std::set<int> held_markers;  // old markers tracking does not use in this frame
+
+  // The old markers in view to hold out of tracking: all of them after a loss, else
+  // those whose poses (either IPPE solution) are farther from the prediction than a
+  // camera moves in a frame: tracking takes up a small drift, a loop closes a large one.
+  void HoldOldMarkers(const FrameFeatures& f, const Pose3& pred, bool continuous) {
+    held_markers.clear();
+    for (const auto& m : f.markers) {
+      const MapMarker* mm = map.FindMarker(m.id);
+      if (!mm || !LoopPending(*mm)) continue;
+      const Pose3 T_m_w = mm->T_w_m.inverse();
+      if (!continuous || (Jumps(m.T_c_m[0] * T_m_w, pred, 1.0) && Jumps(m.T_c_m[1] * T_m_w, pred, 1.0))) {
+        held_markers.insert(m.id);
+      }
+    }
+  }
+  int segment_start_kf = -1;                                // the latest re-started segment's first keyframe
+  Eigen::Vector3d world_velocity = Eigen::Vector3d::Zero();  // camera centre, m/s, smoothed over tracked frames
+
+  // Where the camera is guessed to be at `stamp` after a loss: the last tracked pose,
+  // moved on at the velocity it had (for at most bridge_max_extrapolation_s).
+  Pose3 BridgePose(double stamp) const {
+    Pose3 T_w_c = last_T_c_w.inverse();
+    T_w_c.translation() += world_velocity * std::clamp(stamp - last_tracked_stamp, 0.0, opt.bridge_max_extrapolation_s);
+    return T_w_c.inverse();
+  }
+
+  // SlamOptions::bridge: a new segment of the map from this frame, or false.
+  bool Bridge(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
+    int best = -1;  // an unambiguous marker not mapped yet
+    for (size_t j = 0; j < f.markers.size(); ++j) {
+      const auto& m = f.markers[j];
+      const MapMarker* mm = map.FindMarker(m.id);
+      if ((mm && mm->valid) || m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_min_marker_side_px) continue;
+      if (best < 0 || m.side_px > f.markers[static_cast<size_t>(best)].side_px) best = static_cast<int>(j);
+    }
+    if (best >= 0) {
+      segment_start_kf = map.num_keyframes();
+      CreateKeyFrame(f, index, stamp, BridgePose(stamp), std::vector<int>(f.size(), -1));
+      map.keyframe(last_kf).segment_start = true;
+      r->keyframe = true;
+      init_ref.reset();
+      last_T_c_w = map.keyframe(last_kf).T_c_w;
+      return true;
+    }
+    if (world_velocity.norm() < 0.05) return false;  // no speed to scale two views by
+    return InitialiseTwoView(f, index, stamp, r, true);
+  }
+
   // Marker corners of the mapped markers in view; `point_weight` is the sum of the
   // point observations' inverse variances (for the UcoSLAM marker weighting).
   void MarkerObservations(const FrameFeatures& f, std::vector<PoseObservation>* obs, double point_weight = 0.0) {
     int n = 0;
     for (const auto& m : f.markers) {
       const MapMarker* mm = map.FindMarker(m.id);
-      n += mm && mm->valid ? 1 : 0;
+      n += Usable(mm) ? 1 : 0;
     }
     const double base = 1.0 / (opt.ba.marker_sigma_px * opt.ba.marker_sigma_px);
     const double weight = MarkerCornerWeight(opt.ba, point_weight, n) / base;
     for (size_t j = 0; j < f.markers.size(); ++j) {
       const MapMarker* m = map.FindMarker(f.markers[j].id);
-      if (!m || !m->valid) continue;
+      if (!Usable(m)) continue;
       const auto corners = m->CornersWorld();
       for (int k = 0; k < 4; ++k) {
         obs->push_back({corners[static_cast<size_t>(k)], f.markers[j].corners_undistorted[static_cast<size_t>(k)],
@@ -197,7 +272,7 @@ struct System::Impl {
     const bool short_loss = !have_prediction && metric && stamp - last_tracked_stamp <= opt.short_loss_s;
     for (const auto& m : f.markers) {
       const MapMarker* mm = map.FindMarker(m.id);
-      if (!mm || !mm->valid) continue;
+      if (!Usable(mm)) continue;
       const bool unambiguous = m.Ratio() >= opt.markers.min_ratio;
       int only = -1;  // lost briefly: the one solution the camera can have reached, if one
       if (!have_prediction && !unambiguous) {
@@ -278,6 +353,7 @@ struct System::Impl {
       local_kfs.push_back(k);
       ++added;
     }
+    local_kf_set = std::set<int>(local_kfs.begin(), local_kfs.end());
     const int t = NextTag();
     local_points.clear();
     for (int k : local_kfs) {
@@ -440,9 +516,24 @@ struct System::Impl {
     return best_inliers > 0;
   }
 
+  // Tracks a frame. The recent map (keypoints and the markers it holds) is tried
+  // first, so that an old marker in view then closes a loop with the drift measured;
+  // only if that fails may an old marker place the camera on its own (as it would
+  // without loop closure).
   bool TrackFrame(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, double stamp, Pose3* T_out,
                   std::vector<int>* matches, FrameResult* r) {
+    if (TrackFrameWith(f, grid, continuous, stamp, T_out, matches, r, true)) return true;
+    return !held_markers.empty() && TrackFrameWith(f, grid, continuous, stamp, T_out, matches, r, false);
+  }
+
+  bool TrackFrameWith(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, double stamp, Pose3* T_out,
+                      std::vector<int>* matches, FrameResult* r, bool hold_old_markers) {
     const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
+    if (hold_old_markers) {
+      HoldOldMarkers(f, pred, continuous);
+    } else {
+      held_markers.clear();
+    }
     std::vector<PoseObservation> mobs;
     MarkerObservations(f, &mobs);
     bool marker_trusted = false;
@@ -561,7 +652,9 @@ struct System::Impl {
   // model chosen by inlier share (ORB-SLAM's RH > 0.45 rule), the motion hypothesis
   // that puts most triangulated points in front of both cameras with enough parallax.
   // The scale is arbitrary (median depth 1) until a marker is mapped (FixScale).
-  bool InitialiseTwoView(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
+  // With `bridge`, the views are a re-started segment of a metric map (Bridge): placed at
+  // BridgePose and scaled by the camera's speed instead.
+  bool InitialiseTwoView(const FrameFeatures& f, int index, double stamp, FrameResult* r, bool bridge = false) {
     if (f.size() < 100) return false;
     if (!init_ref || index - init_ref->index > opt.two_view_max_gap_frames) {
       init_ref = InitReference{index, stamp, f};
@@ -658,18 +751,27 @@ struct System::Impl {
       }
     }
     if (best_good < 50 || second_good > 0.7 * best_good) return false;
-    // Scale: median depth 1.
+    // Scale: median depth 1 (or, re-starting a metric map, the distance walked).
     std::vector<double> depths;
     for (const auto& [k, X] : best_points) depths.push_back(X.z());
-    const double scale = 1.0 / Median(depths);
+    double scale = 1.0 / Median(depths);
+    Pose3 T0 = Pose3::Identity();  // the first view's T_c_w
+    if (bridge) {
+      scale = world_velocity.norm() * (stamp - init_ref->stamp) / std::max(best_T.translation().norm(), 1e-9);
+      T0 = BridgePose(init_ref->stamp);
+      segment_start_kf = map.num_keyframes();
+    } else {
+      metric = false;
+    }
     best_T.translation() *= scale;
-    metric = false;
-    CreateKeyFrame(f1, init_ref->index, init_ref->stamp, Pose3::Identity(), std::vector<int>(f1.size(), -1));
+    CreateKeyFrame(f1, init_ref->index, init_ref->stamp, T0, std::vector<int>(f1.size(), -1));
     const int kf0 = last_kf;
-    CreateKeyFrame(f, index, stamp, best_T, std::vector<int>(f.size(), -1));
+    map.keyframe(kf0).segment_start = bridge;
+    CreateKeyFrame(f, index, stamp, best_T * T0, std::vector<int>(f.size(), -1));
     const int kf1 = last_kf;
+    const Pose3 T_w_c0 = T0.inverse();
     for (const auto& [k, X] : best_points) {
-      MapPoint& mp = map.AddPoint(X * scale);
+      MapPoint& mp = map.AddPoint(T_w_c0 * (X * scale));
       mp.first_keyframe = kf1;
       map.AddObservation(mp.id, kf0, pairs[static_cast<size_t>(k)].first);
       map.AddObservation(mp.id, kf1, pairs[static_cast<size_t>(k)].second);
@@ -677,7 +779,7 @@ struct System::Impl {
     }
     map.UpdateCovisibility(kf0);
     r->keyframe = true;
-    last_T_c_w = best_T;
+    last_T_c_w = best_T * T0;
     velocity.reset();
     init_ref.reset();
     return true;
@@ -738,6 +840,10 @@ struct System::Impl {
     }
     for (const auto& m : f.markers) {
       const MapMarker* mm = map.FindMarker(m.id);
+      if (mm && LoopPending(*mm) && m.side_px >= opt.loop_min_side_px) {
+        const auto tried = loop_tried.find(m.id);
+        if (tried == loop_tried.end() || last_kf - tried->second >= 2) return true;
+      }
       if (m.side_px < 20) continue;
       if (!mm) return true;
       if (!mm->valid && index - last_kf_index >= 5) return true;
@@ -912,7 +1018,8 @@ struct System::Impl {
   }
 
   // Projects `points` into keyframe `target`: adds observations, merges duplicates.
-  void FuseInto(int target_id, const std::vector<int>& points) {
+  int FuseInto(int target_id, const std::vector<int>& points) {
+    int fused = 0;
     KeyFrame& kf = map.keyframe(target_id);
     const Eigen::Vector3d Ow = kf.Centre();
     std::vector<int> cand;
@@ -944,11 +1051,14 @@ struct System::Impl {
       if (q < 0) {
         map.AddObservation(p, target_id, best_i);
         map.UpdatePoint(p, pyramid);
+        ++fused;
       } else if (q != p && !map.point(q).bad) {
         const bool keep_q = map.point(q).observations.size() >= mp.observations.size();
         Replace(keep_q ? p : q, keep_q ? q : p);
+        ++fused;
       }
     }
+    return fused;
   }
 
   void Replace(int from, int to) {
@@ -983,9 +1093,12 @@ struct System::Impl {
     FuseInto(kf_id, theirs);
   }
 
+  bool lost_since_kf = false;  // tracking resumed after a loss since the last keyframe
   void CreateKeyFrame(const FrameFeatures& f, int index, double stamp, const Pose3& T_c_w,
                       const std::vector<int>& matches) {
     KeyFrame& kf = map.AddKeyFrame();
+    kf.weak_link = lost_since_kf;
+    lost_since_kf = false;
     kf.frame_index = index;
     kf.stamp = stamp;
     kf.T_c_w = T_c_w;
@@ -998,8 +1111,13 @@ struct System::Impl {
       map.AddObservation(p, kf.id, static_cast<int>(i));
       map.UpdatePoint(p, pyramid);
     }
+    loop_candidates.clear();
     for (size_t j = 0; j < kf.features.markers.size(); ++j) {
       MapMarker& mm = map.Marker(kf.features.markers[j].id, opt.markers.marker_size);
+      if (LoopPending(mm)) {  // observed once the loop is closed (CloseMarkerLoop)
+        loop_candidates.push_back(static_cast<int>(j));
+        continue;
+      }
       mm.observations.push_back({kf.id, static_cast<int>(j)});
       if (!mm.valid) TryInitMarker(&mm);
     }
@@ -1016,6 +1134,7 @@ struct System::Impl {
     last_matches.clear();
     recent_points.clear();
     local_kfs.clear();
+    local_kf_set.clear();
     local_points.clear();
     point_tag.clear();
     init_ref.reset();
@@ -1025,6 +1144,11 @@ struct System::Impl {
     walled_markers.clear();
     room_walls.clear();
     last_loop_kf = -1;
+    loop_candidates.clear();
+    loop_tried.clear();
+    loop_released.clear();
+    segment_start_kf = -1;
+    world_velocity.setZero();
     ++resets;
     for (FrameResult& fr : results) {
       if (fr.state == TrackState::kTracking) fr.state = TrackState::kLost;
@@ -1074,6 +1198,175 @@ struct System::Impl {
     last_loop_kf = kf_id;
     return why;
   }
+  // Tracking (re-)started with the keyframe just made: the frame's result and the
+  // tracking state taken from it.
+  void StartedAt(double stamp, FrameResult* r) {
+    r->state = TrackState::kTracking;
+    r->reference_keyframe = last_kf;
+    r->T_c_ref = Pose3::Identity();
+    last_T_c_w = map.keyframe(last_kf).T_c_w;
+    r->T_w_c = last_T_c_w.inverse();
+    last_tracked_stamp = stamp;
+    velocity.reset();
+    last_matches.clear();
+    for (int p : map.keyframe(last_kf).point_of) {
+      if (p >= 0) last_matches.push_back(p);
+    }
+  }
+
+  // ------------------------------------------------------------- loop closure
+  std::vector<int> loop_candidates;  // the new keyframe's pending loop markers (features.markers indices)
+  std::map<int, int> loop_tried;     // marker id -> keyframe of its last loop attempt
+  std::set<int> loop_released;       // markers of rejected loops: used by tracking again
+  std::vector<LoopEvent> loop_events;
+
+  // The loop of SlamOptions::loop_closing at keyframe kf_id; true when it was applied.
+  bool CloseMarkerLoop(int kf_id, FrameResult* r) {
+    KeyFrame& kf = map.keyframe(kf_id);
+    std::vector<int> used;  // features.markers indices seen large enough
+    int anchor = -1;        // the largest view whose pose is not ambiguous
+    int anchor_solution = 0;
+    for (int j : loop_candidates) {
+      const MarkerObservation& m = kf.features.markers[static_cast<size_t>(j)];
+      loop_tried[m.id] = kf_id;
+      if (m.side_px < opt.loop_min_side_px) continue;
+      used.push_back(j);
+      // An ambiguous view resolves when one IPPE solution is near the tracked pose's
+      // orientation (drift is small in rotation) and the flipped one three times farther.
+      int solution = 0;
+      if (m.Ratio() < opt.markers.min_ratio) {
+        const Pose3 T_m_w = map.FindMarker(m.id)->T_w_m.inverse();
+        double angle[2];
+        for (int k = 0; k < 2; ++k) {
+          angle[k] = RotationAngle((m.T_c_m[static_cast<size_t>(k)] * T_m_w).linear() * kf.T_c_w.linear().transpose());
+        }
+        solution = angle[1] < angle[0] ? 1 : 0;
+        const double near = angle[solution], far = angle[1 - solution];
+        if (near > opt.loop_max_correction_deg * M_PI / 180.0 || far < 3.0 * near) continue;
+      }
+      if (anchor < 0 || m.side_px > kf.features.markers[static_cast<size_t>(anchor)].side_px) {
+        anchor = j;
+        anchor_solution = solution;
+      }
+    }
+    if (anchor < 0) return false;  // not a verifiable view yet: a later keyframe may give one
+    LoopEvent ev;
+    ev.frame = kf.frame_index;
+    ev.stamp = kf.stamp;
+    ev.keyframe = kf_id;
+    // The camera pose the old markers imply: the anchor's unambiguous solution, refined
+    // over the corners of all of them; a marker whose corners disagree is dropped.
+    const auto& am = kf.features.markers[static_cast<size_t>(anchor)];
+    Pose3 T = am.T_c_m[static_cast<size_t>(anchor_solution)] * map.FindMarker(am.id)->T_w_m.inverse();
+    const double inv_sigma2 = 1.0 / (opt.ba.marker_sigma_px * opt.ba.marker_sigma_px);
+    for (int round = 0; round < 2; ++round) {
+      std::vector<PoseObservation> obs;
+      for (int j : used) {
+        const auto& m = kf.features.markers[static_cast<size_t>(j)];
+        const auto corners = map.FindMarker(m.id)->CornersWorld();
+        for (size_t c = 0; c < 4; ++c) obs.push_back({corners[c], m.corners_undistorted[c], inv_sigma2, 1.0, false});
+      }
+      OptimizePose(cam, &obs, &T);
+      std::vector<int> agree;
+      for (size_t u = 0; u < used.size(); ++u) {
+        bool all = true;
+        for (size_t c = 0; c < 4; ++c) all = all && !obs[4 * u + c].outlier;
+        if (all) agree.push_back(used[u]);
+      }
+      if (agree.size() == used.size()) break;
+      used = agree;
+      if (std::find(used.begin(), used.end(), anchor) == used.end() || round == 1) used.clear();
+      if (used.empty()) break;
+    }
+    std::set<int> old;
+    for (int j : loop_candidates) {
+      const MarkerObservation& m = kf.features.markers[static_cast<size_t>(j)];
+      if (m.side_px < opt.loop_min_side_px) continue;
+      ev.markers.push_back(m.id);
+      for (const auto& o : map.FindMarker(m.id)->observations) old.insert(o.keyframe);
+    }
+    ev.old_keyframes.assign(old.begin(), old.end());
+    const int newest_old = *old.rbegin();
+    Eigen::Vector3d prev = map.keyframe(newest_old).Centre();
+    for (int k = newest_old + 1; k <= kf_id; ++k) {
+      if (map.keyframe(k).bad) continue;
+      ev.path_m += (map.keyframe(k).Centre() - prev).norm();
+      prev = map.keyframe(k).Centre();
+    }
+    ev.correction_m = (T.inverse().translation() - kf.Centre()).norm();
+    ev.correction_deg = RotationAngle(T.linear() * kf.T_c_w.linear().transpose()) * 180.0 / M_PI;
+    int bridges = 0;  // re-started segments in between: their placement was a guess
+    for (int k = newest_old + 1; k <= kf_id; ++k) bridges += map.keyframe(k).segment_start ? 1 : 0;
+    const double max_m =
+        opt.loop_max_correction_m + opt.loop_max_correction_ratio * ev.path_m + bridges * opt.bridge_correction_m;
+    const double max_deg = opt.loop_max_correction_deg + 1.0 * ev.path_m + bridges * opt.bridge_correction_deg;
+    std::ostringstream why;
+    if (used.empty()) {
+      why << "rejected: the re-observed markers disagree on the camera pose";
+    } else if (ev.correction_m > max_m || ev.correction_deg > max_deg) {
+      why.precision(3);
+      why << "rejected: correction " << ev.correction_m << " m / " << ev.correction_deg << " deg beyond " << max_m
+          << " m / " << max_deg << " deg for " << ev.path_m << " m of path";
+    }
+    r->loop = static_cast<int>(loop_events.size());
+    if (!why.str().empty()) {
+      // Not applied; the markers go back to tracking (as without loop closure): held out
+      // after a failed loop, they would leave tracking to the drifted keypoints alone.
+      ev.verdict = why.str();
+      loop_events.push_back(ev);
+      for (int id : ev.markers) loop_released.insert(id);
+      return false;
+    }
+    const auto observe = [&] {
+      for (int j : used) map.markers()[kf.features.markers[static_cast<size_t>(j)].id].observations.push_back({kf_id, j});
+    };
+    if (ev.correction_m < opt.loop_min_correction_m && ev.correction_deg < opt.loop_min_correction_deg) {
+      ev.verdict = "consistent";
+      observe();
+      loop_events.push_back(ev);
+      return false;
+    }
+    // Pose graph: the old part of the map fixed, the loop keyframe pinned to T.
+    std::vector<Pose3> before(static_cast<size_t>(map.num_keyframes()));
+    std::set<int> fixed;
+    for (int k = 0; k < map.num_keyframes(); ++k) {
+      before[static_cast<size_t>(k)] = map.keyframe(k).T_c_w;
+      if (k <= newest_old) fixed.insert(k);
+    }
+    const std::vector<PoseGraphEdge> edges = EssentialGraph(map, opt.pose_graph);
+    ev.pose_graph = OptimisePoseGraph(&map, edges, {{kf_id, T, 1e4}}, fixed, opt.pose_graph);
+    MoveWithKeyFrames(&map, before);
+    observe();
+    // The old map's points seen again: fused into the loop keyframe and its neighbours.
+    std::set<int> old_kfs(old.begin(), old.end());
+    for (int k : old) {
+      for (int n : map.keyframe(k).BestCovisible(opt.triangulation_neighbours)) old_kfs.insert(n);
+    }
+    std::vector<int> old_points;
+    const int t = NextTag();
+    for (int k : old_kfs) {
+      for (int p : map.keyframe(k).point_of) {
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) old_points.push_back(p);
+      }
+    }
+    std::vector<int> targets{kf_id};
+    for (int n : kf.BestCovisible(opt.triangulation_neighbours)) {
+      if (!old_kfs.count(n)) targets.push_back(n);
+    }
+    for (int k : targets) ev.fused_points += FuseInto(k, old_points);
+    for (int k : targets) map.UpdateCovisibility(k);
+    for (int k : old_kfs) map.UpdateCovisibility(k);
+    // The semantic layer follows its markers.
+    for (MapWall& w : map.walls()) {
+      if (!w.markers.empty()) FitWall(map, &w);
+    }
+    RefitRooms(&map);
+    ev.applied = true;
+    ev.verdict = "applied";
+    loop_events.push_back(ev);
+    return true;
+  }
+
   std::set<int> walled_markers;           // markers that have been on a wall
   std::map<int, std::set<int>> room_walls;  // walls that have been in each room
   int last_loop_kf = -1;
@@ -1092,10 +1385,17 @@ struct System::Impl {
       for (const auto& [id, m] : map.markers()) wall_before[id] = map.WallOfMarker(id);
       rooms_before = map.rooms();
     }
+    const bool closed = !loop_candidates.empty() && CloseMarkerLoop(kf_id, r);
+    loop_candidates.clear();
     if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
     if (ba_options.rooms) UpdateRooms(&map, *opt.rooms, opt.room_layer);
-    if (map.num_keyframes() >= 2) r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
-    if (loops) {
+    if (closed) {
+      if (opt.global_ba) r->global_ba = GlobalBundleAdjustment(&map, cam, pyramid, ba_options);
+      loop_events[static_cast<size_t>(r->loop)].global_ba = r->global_ba;
+    } else if (map.num_keyframes() >= 2) {
+      r->ba = LocalBundleAdjustment(&map, kf_id, cam, pyramid, ba_options);
+    }
+    if (loops && !closed) {
       r->loop_reason = SemanticLoop(kf_id, wall_before, rooms_before);
       if (!r->loop_reason.empty()) {
         r->semantic_loop = true;
@@ -1120,6 +1420,8 @@ System::~System() = default;
 const Map& System::map() const { return impl_->map; }
 const std::vector<FrameResult>& System::results() const { return impl_->results; }
 const SlamOptions& System::options() const { return impl_->opt; }
+const std::vector<LoopEvent>& System::loops() const { return impl_->loop_events; }
+int System::resets() const { return impl_->resets; }
 
 LocalBaStats System::GlobalOptimise() {
   Impl& m = *impl_;
@@ -1148,15 +1450,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       const auto t1 = Clock::now();
       s.LocalMapping(s.last_kf, &r);
       r.t_mapping_s = Seconds(t1, Clock::now());
-      r.state = TrackState::kTracking;
-      r.reference_keyframe = s.last_kf;
-      r.T_w_c = s.map.keyframe(s.last_kf).T_c_w.inverse();
-      s.last_T_c_w = s.map.keyframe(s.last_kf).T_c_w;
-      s.last_tracked_stamp = stamp;
-      s.last_matches.clear();
-      for (int p : s.map.keyframe(s.last_kf).point_of) {
-        if (p >= 0) s.last_matches.push_back(p);
-      }
+      s.StartedAt(stamp, &r);
     }
     r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
     s.results.push_back(r);
@@ -1177,13 +1471,32 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     // flickering out of detection): the map is too small to relocalise in; start over.
     if (s.map.num_keyframes() <= s.opt.reset_max_keyframes && stamp - s.last_tracked_stamp > s.opt.short_loss_s) {
       s.Reset();
+    } else if (s.opt.bridge && s.metric && stamp - s.last_tracked_stamp >= s.opt.bridge_after_s &&
+               s.Bridge(features, index, stamp, &r)) {
+      // Lost in unmapped space: a new segment of the same map from here.
+      r.segment_start = true;
+      const auto t2 = Clock::now();
+      s.LocalMapping(s.last_kf, &r);
+      r.t_mapping_s = Seconds(t2, Clock::now());
+      s.state = TrackState::kTracking;
+      s.ref_kf = s.last_kf;
+      s.StartedAt(stamp, &r);
+      r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
+      s.results.push_back(r);
+      return s.results.back();
     }
     s.results.push_back(r);
     return s.results.back();
   }
   s.state = r.state = TrackState::kTracking;
+  if (!continuous) s.lost_since_kf = true;
   // A lost stretch breaks the motion model.
   if (continuous) {
+    const double dt = stamp - s.last_tracked_stamp;
+    if (dt > 0.0) {
+      const Eigen::Vector3d v = (T.inverse().translation() - s.last_T_c_w.inverse().translation()) / dt;
+      s.world_velocity = 0.8 * s.world_velocity + 0.2 * v;
+    }
     s.velocity = T * s.last_T_c_w.inverse();
   } else {
     s.velocity.reset();

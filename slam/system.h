@@ -15,6 +15,7 @@
 #include "slam/map.h"
 #include "slam/optimizer.h"
 #include "slam/orb_extractor.h"
+#include "slam/pose_graph.h"
 #include "slam/room_dictionary.h"
 #include "slam/rooms.h"
 #include "slam/walls.h"
@@ -65,7 +66,63 @@ struct SlamOptions {
   // on corridor_small (1 spp) it split walls (0.077 -> 0.107 m ATE), on seq01/seq04
   // (60 s) it changed little (see the README).
   bool semantic_loops = false;
+  // Marker loop closure (UcoSLAM's): a mapped marker that no keyframe has seen for
+  // loop_min_keyframes keyframes, none of whose keyframes is covisible with the tracking
+  // reference keyframe, is held out of tracking when it comes back into view (its pose
+  // belongs to the old, drifted-from part of the map), and the next keyframe
+  // that sees it unambiguously and at least loop_min_side_px large closes a loop: the
+  // camera pose the old markers imply (all of them in view, refined together, each
+  // within the corner chi-square) becomes a prior in a pose graph over the essential
+  // graph, with the keyframes up to the markers' last observation fixed; points and
+  // markers follow their keyframes, the old map's points are fused into the new
+  // keyframe's, and the whole map is bundle-adjusted. A correction beyond
+  // loop_max_correction_m + loop_max_correction_ratio x the path walked since (or
+  // loop_max_correction_deg + 1 deg per metre) is rejected and logged, and its markers
+  // go back to tracking; one below loop_min_correction_* is consistent and only recorded.
+  // Off by default: on corridor_small (1 spp, three seeds, both modes) a held-out
+  // marker whose loop cannot be closed at once leaves tracking to drifted keypoints,
+  // and the runs got worse (0.08 -> 0.11-1.06 m ATE); see the README.
+  bool loop_closing = false;
+  int loop_min_keyframes = 15;
+  double loop_min_side_px = 30.0;
+  double loop_max_correction_m = 0.3;
+  double loop_max_correction_ratio = 0.1;
+  double loop_max_correction_deg = 10.0;
+  double loop_min_correction_m = 0.01;
+  double loop_min_correction_deg = 0.3;
+  PoseGraphOptions pose_graph;
+  // Lost for bridge_after_s in a metric map and not relocalised (the camera walked on
+  // into unmapped space), tracking re-starts in the same map: from an unambiguous new
+  // marker, or from two views scaled by the speed the camera had, placed at the pose
+  // extrapolated from the last tracked one (at most bridge_max_extrapolation_s). The
+  // segment's link to the old map is a guess: a weak edge in the pose graph
+  // (pose_graph.segment_weight), and a loop across it may correct up to
+  // bridge_correction_m / _deg more.
+  // Off by default: on seq06 (1 spp) it tracked 60 % of the frames instead of 19 %, but
+  // the guessed placements (and the loops across them) left 4.9 m ATE.
+  bool bridge = false;
+  double bridge_after_s = 3.0;
+  double bridge_max_extrapolation_s = 2.0;
+  double bridge_correction_m = 3.0;
+  double bridge_correction_deg = 45.0;
   void Check() const;  // throws InputError
+};
+
+// One marker loop: detected at a keyframe, then applied, found consistent, or rejected.
+struct LoopEvent {
+  int frame = -1;
+  double stamp = 0.0;
+  int keyframe = -1;
+  std::string kind = "marker";
+  std::string verdict;     // "applied", "consistent" or "rejected: <why>"
+  bool applied = false;
+  std::vector<int> markers;        // dictionary ids of the re-observed markers
+  std::vector<int> old_keyframes;  // the keyframes that had seen them
+  double path_m = 0.0;             // keyframe path since the newest of those
+  double correction_m = 0.0, correction_deg = 0.0;  // of the loop keyframe's pose
+  int fused_points = 0;            // old map points merged into or observed by the new part
+  PoseGraphStats pose_graph;
+  LocalBaStats global_ba;
 };
 
 struct FrameResult {
@@ -74,6 +131,7 @@ struct FrameResult {
   TrackState state = TrackState::kNotInitialised;
   bool keyframe = false;
   bool relocalised = false;         // tracking resumed here from keypoints
+  bool segment_start = false;       // tracking re-started here in unmapped space (SlamOptions::bridge)
   Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
   int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
   Pose3 T_c_ref = Pose3::Identity();
@@ -84,6 +142,7 @@ struct FrameResult {
   // whose other members are outside the local window, so the whole map was optimised.
   bool semantic_loop = false;
   std::string loop_reason;
+  int loop = -1;  // index into System::loops() of a marker loop detected at this keyframe
   LocalBaStats global_ba;
 };
 
@@ -100,6 +159,8 @@ class System {
   const Map& map() const;
   const std::vector<FrameResult>& results() const;
   const SlamOptions& options() const;
+  const std::vector<LoopEvent>& loops() const;
+  int resets() const;  // times the map was dropped (lost while it was too small)
   // T_w_c of a tracked frame, re-expressed through its reference keyframe's current pose.
   Pose3 FramePose(const FrameResult& r) const;
 

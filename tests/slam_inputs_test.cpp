@@ -19,6 +19,7 @@
 #include "slam/sequence.h"
 #include "slam/sources.h"
 #include "tests/testing.h"
+#include "tests/testing_sources.h"
 #include "synth/scene_io.h"
 #include "synth/sequence_writer.h"
 
@@ -282,20 +283,7 @@ TEST_F(Inputs, BadInputsNameWhatWasExpected) {
   EXPECT_NE(OpenError(tmp_->File("notes.txt")).find("is not a folder, a .bag or a video"), std::string::npos);
 }
 
-// A source that passes another one through; subclasses change Next.
-class WrappedSource : public FrameSource {
- public:
-  explicit WrappedSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
-  size_t size() const override { return inner_->size(); }
-  bool Next(InputFrame* f) override { return inner_->Next(f); }
-  const CameraCalibration& calibration() const override { return inner_->calibration(); }
-  const std::optional<RoomDictionary>& rooms() const override { return inner_->rooms(); }
-  std::string name() const override { return inner_->name(); }
-  std::string kind() const override { return inner_->kind(); }
-
- private:
-  std::unique_ptr<FrameSource> inner_;
-};
+using testing::WrappedSource;
 
 // Raises SIGINT when frame `at` is read, as Ctrl-C would.
 class InterruptingSource : public WrappedSource {

@@ -9,6 +9,8 @@
 #include <ceres/sphere_manifold.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -21,6 +23,7 @@
 #include "slam/run.h"
 #include "slam/se3.h"
 #include "tests/testing.h"
+#include "tests/testing_sources.h"
 #include "tests/testing_ba.h"
 #include "synth/scene_io.h"
 #include "synth/sequence_writer.h"
@@ -302,9 +305,46 @@ TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
                                                   ReadTrajectory(tmp_->File("corridor") + "/trajectory_before_global.txt"),
                                                   eval::AteOptions{});
   RecordProperty("ate_se3_rmse_before_global", std::to_string(before.stats.rmse));
+
   EXPECT_LT(r.se3.stats.rmse, before.stats.rmse);
   EXPECT_GT(r.summary.global_ba.local_keyframes, 50);
   EXPECT_GT(r.summary.global_ba.points, 1000);
+}
+
+// Marker loop closure on (SlamOptions::loop_closing): the corridor walked out and back
+// re-observes its markers on the way back; loops are found there and nowhere else, each
+// logged with what it did.
+TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
+  const std::string seq = Corridor();
+  const std::string out = tmp_->File("corridor_loops");
+  RunOptions o;
+  o.out_dir = out;
+  o.quiet = true;
+  o.slam.loop_closing = true;
+  auto source = OpenSequenceFolder(seq);
+  const RunSummary s = RunSlam(source.get(), o);
+  RecordProperty("loops", std::to_string(s.loops));
+  RecordProperty("loops_applied", std::to_string(s.loops_applied));
+  EXPECT_GE(s.TrackedRatio(), 0.75);
+  // Loops only where places are revisited: after the turn at the corridor's far end.
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
+  size_t far = 0;
+  for (size_t i = 0; i < gt.size(); ++i) far = gt.positions[i].x() > gt.positions[far].x() ? i : far;
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(out + "/stats.json"));
+  size_t accepted = 0;
+  for (const auto& loop : stats["loops"]) {
+    EXPECT_EQ(loop["kind"], "marker");
+    EXPECT_GT(loop["stamp"].get<double>(), gt.stamps[far]) << loop.dump();
+    const std::string verdict = loop["verdict"];
+    if (verdict.rfind("rejected", 0) == 0) continue;
+    ++accepted;
+    EXPECT_GT(loop["path_m"].get<double>(), 2.0) << loop.dump();  // an old marker, not one just seen
+    if (loop["applied"].get<bool>()) {
+      EXPECT_GT(loop["pose_graph"]["keyframes"].get<int>(), 10);
+    }
+  }
+  EXPECT_EQ(accepted, s.loops);
+  EXPECT_GE(s.loops, 1u);
 }
 
 // Keypoints only, on the first 4 s (walking down the corridor): a two-view start.
@@ -398,6 +438,79 @@ TEST_F(SlamRun, CorridorKeypointsOnlyTracksUpToScale) {
   // A sanity bound (forward motion down a corridor is monocular SLAM's weakest case;
   // measured 0.12 m on the 2.0 m walk): a wrong two-view hypothesis is far above it.
   EXPECT_LE(r.sim3.stats.rmse, 0.1 * r.path) << "path " << r.path;
+}
+
+// A recording that goes dark: frames in [from_s, to_s) after the first come black.
+class BlackoutSource : public testing::WrappedSource {
+ public:
+  BlackoutSource(std::unique_ptr<FrameSource> inner, double from_s, double to_s)
+      : WrappedSource(std::move(inner)), from_(from_s), to_(to_s) {}
+  bool Next(InputFrame* frame) override {
+    if (!WrappedSource::Next(frame)) return false;
+    if (!first_) first_ = frame->stamp;
+    const double t = frame->stamp - *first_;
+    if (t >= from_ && t < to_) frame->grey = cv::Mat::zeros(frame->grey.size(), frame->grey.type());
+    return true;
+  }
+
+ private:
+  double from_, to_;
+  std::optional<double> first_;
+};
+
+// Two seconds of black frames mid-run (the camera moving on meanwhile): tracking is
+// lost, then resumes in the same map (no reset, from a marker or keypoints) within a
+// second, and the frames after it are as accurate as the rest.
+TEST_F(SlamRun, RelocalisesIntoTheSameMapAfterATwoSecondBlackout) {
+  const double from = 9.0, to = 11.0;
+  const std::string out = tmp_->File("blackout");
+  BlackoutSource source(OpenSequenceFolder(seq_), from, to);
+  RunOptions o;
+  o.out_dir = out;
+  o.quiet = true;
+  const RunSummary s = RunSlam(&source, o);
+  EXPECT_EQ(s.resets, 0u);
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(out + "/stats.json"));
+  const double t0 = stats["frames"][0]["stamp"].get<double>();
+  std::optional<double> back;  // first tracked frame after the blackout
+  bool relocalised = false;
+  for (const auto& f : stats["frames"]) {
+    const double t = f["stamp"].get<double>() - t0;
+    if (t >= from && t < to) {
+      EXPECT_NE(f["state"], "tracking") << "a black frame at " << t << " s tracked";
+    }
+    if (t >= to && !back && f["state"] == "tracking") {
+      back = t;
+      relocalised = f["relocalised"].get<bool>() || f["markers_used"].get<int>() > 0;
+    }
+  }
+  ASSERT_TRUE(back.has_value()) << "tracking never resumed";
+  RecordProperty("resumed_after_s", std::to_string(*back - to));
+  EXPECT_LE(*back - to, 1.0);
+  EXPECT_TRUE(relocalised);
+  const Trajectory gt = ReadTrajectory(seq_ + "/groundtruth.txt");
+  const eval::AteResult ate = eval::ComputeAte(gt, ReadTrajectory(out + "/trajectory.txt"), eval::AteOptions{});
+  double sq_before = 0.0, sq_after = 0.0;
+  size_t before = 0, after = 0;
+  for (size_t k = 0; k < ate.errors.size(); ++k) {
+    const double e2 = ate.errors[k] * ate.errors[k];
+    if (ate.est_aligned.stamps[k] - t0 < to) {
+      sq_before += e2, ++before;
+    } else {
+      sq_after += e2, ++after;
+    }
+  }
+  ASSERT_GT(before, 0u);
+  ASSERT_GT(after, 0u);
+  const double rmse_before = std::sqrt(sq_before / before), rmse_after = std::sqrt(sq_after / after);
+  RecordProperty("ate_se3_rmse", std::to_string(ate.stats.rmse));
+  RecordProperty("rmse_before_m", std::to_string(rmse_before));
+  RecordProperty("rmse_after_m", std::to_string(rmse_after));
+  EXPECT_LE(ate.stats.rmse, 0.01 * gt.PathLength());
+  EXPECT_GE(after, static_cast<size_t>(0.9 * (22.0 - to - 1.0) * 30.0));
+  // in the same map: as accurate after the gap as before it (a new map, placed by
+  // guess, would be off by the walk through the dark)
+  EXPECT_LE(rmse_after, 1.5 * rmse_before + 0.01);
 }
 
 TEST_F(SlamRun, OfflineRunsAreBitIdentical) {
