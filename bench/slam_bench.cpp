@@ -1,5 +1,6 @@
-// SLAM back-end kernels: the Gauss-Newton pose refinement of tracking and the Ceres
-// local bundle adjustment, on synthetic maps of realistic size. Whole-run throughput
+// SLAM back-end kernels: the Gauss-Newton pose refinement of tracking, the Ceres local
+// bundle adjustment, and the loop correction's pose graph and global bundle adjustment
+// against map size, on synthetic maps of realistic size. Whole-run throughput
 // (frames/s, per-stage medians and 95th percentiles) is what `mhslam run` writes into
 // stats.json ("totals", "timing"); scripts/slam_bench.sh prints it for the small scenes.
 #include <random>
@@ -8,6 +9,7 @@
 
 #include "slam/map.h"
 #include "slam/optimizer.h"
+#include "slam/pose_graph.h"
 #include "slam/se3.h"
 
 namespace {
@@ -94,6 +96,55 @@ void BM_LocalBundleAdjustment(benchmark::State& state) {
   state.counters["observations"] = stats.observations;
 }
 BENCHMARK(BM_LocalBundleAdjustment)->Args({12, 1000})->Args({20, 3000})->Unit(benchmark::kMillisecond);
+
+// The loop correction's pose graph: a walk of N keyframes (each linked to the previous
+// and to its 5 next neighbours, as covisibility does), drifted, pulled back by a prior
+// on the last one with the first tenth fixed.
+void MakeDriftedWalk(int n, Map* map) {
+  for (int k = 0; k < n; ++k) {
+    KeyFrame& kf = map->AddKeyFrame();
+    Pose3 T_w_c = Pose3::Identity();
+    T_w_c.linear() = ExpSO3(Eigen::Vector3d(0.0, 0.002 * k, 0.0));  // drifting heading
+    T_w_c.translation() = Eigen::Vector3d(0.3 * k, 0.0, 0.0);
+    kf.T_c_w = T_w_c.inverse();
+    for (int d = 2; d <= 5 && k - d >= 0; ++d) {
+      kf.covisible[k - d] = 150;
+      map->keyframe(k - d).covisible[k] = 150;
+    }
+  }
+}
+
+void BM_PoseGraphLoop(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::set<int> fixed;
+  for (int k = 0; k < n / 10; ++k) fixed.insert(k);
+  PoseGraphStats stats;
+  for (auto _ : state) {
+    state.PauseTiming();
+    Map map;
+    MakeDriftedWalk(n, &map);
+    Pose3 target = map.keyframe(n - 1).T_c_w;
+    target.translation() += Eigen::Vector3d(0.5, 0.0, 0.3);
+    state.ResumeTiming();
+    stats = OptimisePoseGraph(&map, EssentialGraph(map), {{n - 1, target, 1e4}}, fixed);
+  }
+  state.counters["edges"] = stats.edges;
+}
+BENCHMARK(BM_PoseGraphLoop)->Arg(100)->Arg(300)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+// The global bundle adjustment that follows a loop (and ends a run), against map size.
+void BM_GlobalBundleAdjustment(benchmark::State& state) {
+  const int keyframes = static_cast<int>(state.range(0)), points = static_cast<int>(state.range(1));
+  LocalBaStats stats;
+  for (auto _ : state) {
+    state.PauseTiming();
+    SyntheticMap m(keyframes, points);
+    state.ResumeTiming();
+    stats = GlobalBundleAdjustment(&m.map, m.cam, m.pyramid);
+  }
+  state.counters["observations"] = stats.observations;
+}
+BENCHMARK(BM_GlobalBundleAdjustment)->Args({30, 2000})->Args({60, 4000})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
