@@ -39,6 +39,9 @@ void AddRunCommand(CLI::App& app) {
                "keypoints only: ignore the markers (two-view start, arbitrary scale)");
   cmd->add_flag("--no-global-ba", [a](int64_t) { a->options.slam.global_ba = false; },
                "no final optimisation of the whole map (trajectory.txt from the local adjustments)");
+  cmd->add_option("--save-map", a->options.save_map, "write the final map to this file (binary, versioned)");
+  cmd->add_option("--load-map", a->options.load_map,
+                  "start from a map saved with --save-map: localise in it (same camera) and extend it");
   cmd->add_flag("--loops", [a](int64_t) { a->options.slam.loop_closing = true; },
                "marker loop closure: pose graph + global BA when an old marker is seen again (experimental)");
   cmd->add_flag("--bridge", [a](int64_t) { a->options.slam.bridge = true; },

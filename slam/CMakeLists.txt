@@ -8,6 +8,7 @@ add_library(mhslam_slam
   frame.cpp
   frontend.cpp
   map.cpp
+  map_io.cpp
   marker_detector.cpp
   optimizer.cpp
   orb_extractor.cpp

@@ -1,5 +1,7 @@
 #include "slam/run.h"
 
+#include "slam/map_io.h"
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -154,7 +156,8 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   for (const FrameResult& r : system.results()) {
     if (r.state == TrackState::kTracking) AppendPoseTum(&tracking, r.stamp, r.T_w_c);
   }
-  for (int k = 0; k < map.num_keyframes(); ++k) {
+  // this run's keyframes (a loaded map's are of another recording)
+  for (int k = system.loaded_keyframes(); k < map.num_keyframes(); ++k) {
     const KeyFrame& kf = map.keyframe(k);
     if (!kf.bad) AppendPoseTum(&kfs, kf.stamp, kf.T_c_w.inverse());
   }
@@ -384,6 +387,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
 
   Frontend frontend(calib, slam_options.orb, slam_options.markers, options.use_markers);
   System system(calib, slam_options);
+  if (!options.load_map.empty()) system.LoadMap(LoadMap(options.load_map, calib));
   const size_t total = options.max_frames ? std::min(options.max_frames, source->size()) : source->size();
   Progress progress("run", total, options.quiet);
   RunSummary summary;
@@ -430,6 +434,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
       summary.loops_applied += l.applied ? 1 : 0;
     }
     WriteOutputs(options, *source, system, times, summary, complete);
+    if (!options.save_map.empty()) SaveMap(system.map(), calib, options.save_map);
   };
 
   InterruptGuard interrupt;

@@ -28,6 +28,8 @@ struct RunOptions {
   size_t max_frames = 0;  // 0: all
   bool use_markers = true;  // false: keypoints only (monocular ORB SLAM, arbitrary scale)
   bool quiet = false;
+  std::string load_map;  // start from this saved map (slam/map_io.h), localise and extend it
+  std::string save_map;  // write the final map here (also after an interrupted or failed run)
 };
 
 struct RunSummary {

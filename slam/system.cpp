@@ -115,6 +115,7 @@ struct System::Impl {
   std::optional<InitReference> init_ref;  // two-view initialisation's first view
   bool metric = true;                     // false after a two-view start until a marker fixes the scale
   int resets = 0;
+  int loaded_keyframes = 0;  // System::LoadMap
   double last_tracked_stamp = 0.0;
   std::optional<double> first_marker_stamp;  // first marker seen while initialising (since the last reset)
   int tag = 0;
@@ -1129,6 +1130,7 @@ struct System::Impl {
   // Drops the map; the frames tracked in it are reported lost (their world is gone).
   void Reset() {
     map = Map();
+    loaded_keyframes = 0;
     state = TrackState::kNotInitialised;
     velocity.reset();
     last_matches.clear();
@@ -1422,6 +1424,7 @@ const std::vector<FrameResult>& System::results() const { return impl_->results;
 const SlamOptions& System::options() const { return impl_->opt; }
 const std::vector<LoopEvent>& System::loops() const { return impl_->loop_events; }
 int System::resets() const { return impl_->resets; }
+int System::loaded_keyframes() const { return impl_->loaded_keyframes; }
 
 LocalBaStats System::GlobalOptimise() {
   Impl& m = *impl_;
@@ -1429,6 +1432,23 @@ LocalBaStats System::GlobalOptimise() {
   if (m.opt.semantic) UpdateWalls(&m.map, m.opt.rooms, m.opt.walls);
   if (m.ba_options.rooms) UpdateRooms(&m.map, *m.opt.rooms, m.opt.room_layer);
   return GlobalBundleAdjustment(&m.map, m.cam, m.pyramid, m.ba_options);
+}
+
+void System::LoadMap(Map map) {
+  Impl& m = *impl_;
+  if (!m.results.empty()) throw InputError("a map can only be loaded before the first frame");
+  m.map = std::move(map);
+  m.loaded_keyframes = m.map.num_keyframes();
+  int last = -1;
+  for (int k = 0; k < m.map.num_keyframes(); ++k) last = m.map.keyframe(k).bad ? last : k;
+  if (last < 0) return;  // nothing in it: start as usual
+  m.state = TrackState::kLost;
+  m.metric = true;
+  m.last_kf = m.ref_kf = last;
+  m.last_T_c_w = m.map.keyframe(last).T_c_w;
+  m.last_tracked_stamp = -1e9;  // no bound on how far the camera is from it
+  m.last_kf_stamp = -1e9;
+  m.last_kf_index = -1;
 }
 
 Pose3 System::FramePose(const FrameResult& r) const {

@@ -164,6 +164,12 @@ class System {
   // T_w_c of a tracked frame, re-expressed through its reference keyframe's current pose.
   Pose3 FramePose(const FrameResult& r) const;
 
+  // Starts from a saved map (slam/map_io.h) instead of an empty one, before the first
+  // frame: tracking begins lost and relocalises into it (from a mapped marker in view,
+  // or keypoints near the map's last keyframe), then extends it.
+  void LoadMap(Map map);
+  int loaded_keyframes() const;  // keyframes that came with a loaded map (ids below it)
+
   // The final optimisation: the walls and rooms brought up to date (semantic mode) and
   // one bundle adjustment of the whole map; FramePose follows it.
   LocalBaStats GlobalOptimise();

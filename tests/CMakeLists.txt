@@ -36,6 +36,8 @@ mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
 mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(slam_rooms_test mhslam_slam Ceres::ceres)
 mhslam_test(slam_loop_test mhslam_slam)
+mhslam_test(slam_map_io_test mhslam_testing_synth mhslam_slam mhslam_synth)
+add_dependencies(slam_map_io_test mhslam)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)
 # The SLAM run tests share one rendered sequence cached in the build tree (rendered by
