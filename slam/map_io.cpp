@@ -239,6 +239,7 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
     for (size_t i = 0; i < n; ++i) {
       f.points.push_back(r.Vec2("keypoint"));
       f.octave.push_back(r.Get<int32_t>("keypoint octave"));
+      if (f.octave.back() < 0 || f.octave.back() > 31) r.Fail("a keypoint octave outside 0..31");
       f.angle.push_back(r.Get<float>("keypoint angle"));
       f.descriptors.push_back(r.Get<Descriptor>("keypoint descriptor"));
       kf.point_of[i] = r.Get<int32_t>("keypoint's map point");  // checked below, once points are known
@@ -265,6 +266,7 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
     mp.first_keyframe = r.Index("map point's first keyframe", n_kf, true);
     mp.visible = r.Get<int32_t>("map point counts");
     mp.found = r.Get<int32_t>("map point counts");
+    if (mp.visible < 1 || mp.found < 0) r.Fail("map point counts that are not positive");
     mp.bad = r.Get<uint8_t>("map point flags") != 0;
     const size_t n_obs = r.Count("map point observations", 8);
     for (size_t j = 0; j < n_obs; ++j) {

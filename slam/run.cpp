@@ -387,7 +387,14 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
 
   Frontend frontend(calib, slam_options.orb, slam_options.markers, options.use_markers);
   System system(calib, slam_options);
-  if (!options.load_map.empty()) system.LoadMap(LoadMap(options.load_map, calib));
+  if (!options.load_map.empty()) {
+    Map saved = LoadMap(options.load_map, calib);
+    try {
+      system.LoadMap(std::move(saved));
+    } catch (const InputError& e) {
+      throw InputError(options.load_map, 0, e.what());
+    }
+  }
   const size_t total = options.max_frames ? std::min(options.max_frames, source->size()) : source->size();
   Progress progress("run", total, options.quiet);
   RunSummary summary;

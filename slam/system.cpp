@@ -1437,6 +1437,14 @@ LocalBaStats System::GlobalOptimise() {
 void System::LoadMap(Map map) {
   Impl& m = *impl_;
   if (!m.results.empty()) throw InputError("a map can only be loaded before the first frame");
+  for (int k = 0; k < map.num_keyframes(); ++k) {
+    for (int o : map.keyframe(k).features.octave) {
+      if (o >= m.pyramid.levels()) {
+        throw InputError("the map has keypoints of pyramid level " + std::to_string(o) + ", this run extracts " +
+                         std::to_string(m.pyramid.levels()) + " levels (give the --features/ORB settings it was made with)");
+      }
+    }
+  }
   m.map = std::move(map);
   m.loaded_keyframes = m.map.num_keyframes();
   int last = -1;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <random>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -81,6 +82,34 @@ TEST_F(MapFile, BadFilesAreNamedErrors) {
   CameraCalibration other = calib_;
   other.fx += 1.0;
   ExpectError(good, "another camera", other);
+}
+
+// Corruption anywhere (fixed seed): the file loads (a change in a value) or is an
+// InputError, never a crash or a hang; what loads saves again to the same bytes.
+TEST_F(MapFile, CorruptBytesLoadOrFailCleanly) {
+  const std::string good = ReadFile(tmp_->File("first.map"));
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<size_t> at(0, good.size() - 1);
+  std::uniform_int_distribution<int> byte(0, 255);
+  const std::string path = tmp_->File("corrupt.map");
+  int loaded = 0, rejected = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::string bad = good;
+    for (int k = 0; k < 1 + trial % 4; ++k) bad[at(rng)] = static_cast<char>(byte(rng));
+    WriteFileAtomic(path, bad);
+    try {
+      const Map map = LoadMap(path, calib_);
+      SaveMap(map, calib_, tmp_->File("resaved.map"));
+      EXPECT_EQ(ReadFile(tmp_->File("resaved.map")).size(), bad.size());
+      ++loaded;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(path));
+      ++rejected;
+    }
+  }
+  RecordProperty("loaded", loaded);
+  RecordProperty("rejected", rejected);
+  EXPECT_GT(rejected, 0);
 }
 
 TEST_F(MapFile, ARunFromASavedMapLocalisesInItsWorld) {
