@@ -68,15 +68,8 @@ bool RoomAnchor(const Map& map, const MapRoom& room, Eigen::Vector3d* anchor) {
 
 void RefitRooms(Map* map) {
   for (MapRoom& room : map->rooms()) {
-    Eigen::Vector3d anchor, centre;
-    if (!RoomAnchor(*map, room, &anchor)) continue;
-    const Eigen::Vector3d old_anchor = room.anchor;
-    room.anchor = anchor;
-    if (RoomCentreFromWalls(*map, room, &centre)) {
-      room.centre = centre;
-    } else {
-      room.anchor = old_anchor;
-    }
+    MapRoom moved = room;
+    if (RoomAnchor(*map, room, &moved.anchor) && RoomCentreFromWalls(*map, moved, &moved.centre)) room = moved;
   }
 }
 

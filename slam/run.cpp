@@ -437,7 +437,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     summary.resets = static_cast<size_t>(system.resets());
     summary.loops = summary.loops_applied = 0;
     for (const LoopEvent& l : system.loops()) {
-      summary.loops += l.verdict.rfind("rejected", 0) == 0 ? 0 : 1;
+      summary.loops += l.rejected ? 0 : 1;
       summary.loops_applied += l.applied ? 1 : 0;
     }
     WriteOutputs(options, *source, system, times, summary, complete);

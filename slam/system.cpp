@@ -163,8 +163,7 @@ struct System::Impl {
       return o.keyframe == ref_kf || ref.covisible.count(o.keyframe) > 0 || local_kf_set.count(o.keyframe) > 0;
     });
   }
-  // Whether tracking may use a marker: mapped, and not a pending loop while the track is
-  // continuous (after a loss, any mapped marker may place the camera).
+  // Whether tracking may use a marker: mapped, and not held out in this frame.
   bool Usable(const MapMarker* mm) const { return mm && mm->valid && !held_markers.count(mm->id); }
   std::set<int> held_markers;  // old markers tracking does not use in this frame
 
@@ -208,7 +207,6 @@ struct System::Impl {
       map.keyframe(last_kf).segment_start = true;
       r->keyframe = true;
       init_ref.reset();
-      last_T_c_w = map.keyframe(last_kf).T_c_w;
       return true;
     }
     if (world_velocity.norm() < 0.05) return false;  // no speed to scale two views by
@@ -354,7 +352,7 @@ struct System::Impl {
       local_kfs.push_back(k);
       ++added;
     }
-    local_kf_set = std::set<int>(local_kfs.begin(), local_kfs.end());
+    if (opt.loop_closing) local_kf_set = std::set<int>(local_kfs.begin(), local_kfs.end());  // for LoopPending
     const int t = NextTag();
     local_points.clear();
     for (int k : local_kfs) {
@@ -1252,6 +1250,7 @@ struct System::Impl {
       }
     }
     if (anchor < 0) return false;  // not a verifiable view yet: a later keyframe may give one
+    const std::vector<int> large = used;  // before the disagreeing ones are dropped
     LoopEvent ev;
     ev.frame = kf.frame_index;
     ev.stamp = kf.stamp;
@@ -1281,9 +1280,8 @@ struct System::Impl {
       if (used.empty()) break;
     }
     std::set<int> old;
-    for (int j : loop_candidates) {
+    for (int j : large) {
       const MarkerObservation& m = kf.features.markers[static_cast<size_t>(j)];
-      if (m.side_px < opt.loop_min_side_px) continue;
       ev.markers.push_back(m.id);
       for (const auto& o : map.FindMarker(m.id)->observations) old.insert(o.keyframe);
     }
@@ -1315,6 +1313,7 @@ struct System::Impl {
       // Not applied; the markers go back to tracking (as without loop closure): held out
       // after a failed loop, they would leave tracking to the drifted keypoints alone.
       ev.verdict = why.str();
+      ev.rejected = true;
       loop_events.push_back(ev);
       for (int id : ev.markers) loop_released.insert(id);
       return false;

@@ -116,6 +116,7 @@ struct LoopEvent {
   std::string kind = "marker";
   std::string verdict;     // "applied", "consistent" or "rejected: <why>"
   bool applied = false;
+  bool rejected = false;           // failed verification: not applied, markers back to tracking
   std::vector<int> markers;        // dictionary ids of the re-observed markers
   std::vector<int> old_keyframes;  // the keyframes that had seen them
   double path_m = 0.0;             // keyframe path since the newest of those
