@@ -63,6 +63,7 @@ add_subdirectory(core)
 add_subdirectory(eval)
 add_subdirectory(synth)
 add_subdirectory(slam)
+add_subdirectory(suite)
 add_subdirectory(apps)
 
 if(MHSLAM_BUILD_TESTS)

@@ -3,5 +3,8 @@ add_executable(mhslam
   main.cpp
   eval_cli.cpp
   render_cli.cpp
-  run_cli.cpp)
-target_link_libraries(mhslam PRIVATE mhslam_core mhslam_eval mhslam_synth mhslam_slam CLI11::CLI11 Threads::Threads mhslam_warnings)
+  run_cli.cpp
+  suite_cli.cpp)
+target_link_libraries(mhslam PRIVATE mhslam_core mhslam_eval mhslam_synth mhslam_slam mhslam_suite CLI11::CLI11 Threads::Threads mhslam_warnings)
+# The checkout, for the scripts the suite runs (scripts/plot.py) and its profiles.
+target_compile_definitions(mhslam PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

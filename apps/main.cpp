@@ -1,6 +1,7 @@
 // mhslam: one command-line tool, one subcommand per job (DESIGN.md). No logic here.
 //
-// Exit status: 0 success, 2 bad input (a file or a flag), 1 internal error.
+// Exit status: 0 success, 2 bad input (a file or a flag), 1 internal error, 3 a suite
+// regression gate failed (or a suite job failed), 130 interrupted suite.
 #include <exception>
 #include <iostream>
 
@@ -10,6 +11,7 @@
 #include "apps/eval_cli.h"
 #include "apps/render_cli.h"
 #include "apps/run_cli.h"
+#include "apps/suite_cli.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -20,11 +22,14 @@ int main(int argc, char** argv) {
   mhslam::apps::AddRenderCommand(app);
   mhslam::apps::AddRunCommand(app);
   mhslam::apps::AddBagCommands(app);
+  mhslam::apps::AddSuiteCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
+  } catch (const mhslam::apps::ExitStatus& e) {
+    return e.code;
   } catch (const mhslam::InputError& e) {
     std::cerr << "mhslam: error: " << e.what() << "\n";
     return 2;

@@ -1,3 +1,4 @@
+find_package(yaml-cpp REQUIRED)
 add_library(mhslam_core
   aruco_dictionary.cpp
   calibration.cpp
@@ -6,9 +7,10 @@ add_library(mhslam_core
   pose.cpp
   progress.cpp
   trajectory.cpp
-  trajectory_io.cpp)
+  trajectory_io.cpp
+  yaml_reader.cpp)
 add_library(mhslam::core ALIAS mhslam_core)
 target_include_directories(mhslam_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mhslam_core
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen yaml-cpp
   PRIVATE opencv_core mhslam_warnings)

@@ -51,7 +51,8 @@ def errors_against(gt, est, max_dt=0.02):
 
 
 def label_of(metrics, run):
-    return f"{metrics.get('mode', '?')} ({os.path.basename(os.path.normpath(run))})"
+    mode, folder = metrics.get("mode", "?"), os.path.basename(os.path.normpath(run))
+    return mode if folder == mode else f"{mode} ({folder})"
 
 
 def main():
@@ -59,6 +60,7 @@ def main():
     ap.add_argument("seq", help="sequence folder (groundtruth.txt)")
     ap.add_argument("runs", nargs="+", help="run folders, evaluated (metrics.json, trajectory_aligned.txt)")
     ap.add_argument("-o", "--output", required=True, help="folder for the PNGs")
+    ap.add_argument("--title", help="the sequence's name in the titles (default: SEQ's folder name)")
     a = ap.parse_args()
 
     gt = load_tum(os.path.join(a.seq, "groundtruth.txt"))
@@ -75,7 +77,7 @@ def main():
         runs.append((label_of(metrics, r), metrics, est, err))
     os.makedirs(a.output, exist_ok=True)
     t0 = gt[0, 0]
-    name = os.path.basename(os.path.normpath(a.seq))
+    name = a.title or os.path.basename(os.path.normpath(a.seq))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for label, _, est, err in runs:

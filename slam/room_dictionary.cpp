@@ -10,6 +10,7 @@
 #include "core/aruco_dictionary.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/yaml_reader.h"
 
 namespace mhslam::slam {
 namespace {
@@ -89,12 +90,7 @@ bool RoomDictionary::IsDoorMarker(int id) const {
 RoomDictionary ParseRoomDictionary(const std::string& text, const std::string& name) {
   const size_t first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && text[first] == '{') return ParseRoomDictionaryJson(text, name);
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(name, e.mark.line >= 0 ? e.mark.line + 1 : 0, "not valid YAML: " + e.msg);
-  }
+  const YAML::Node root = ParseYaml(text, name);
   if (!root.IsMap()) throw InputError(name, 0, "expected a map with dictionary, marker_size, rooms");
   RoomDictionary d;
   try {

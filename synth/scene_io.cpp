@@ -7,169 +7,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
+#include "core/yaml_reader.h"
 #include "core/file_util.h"
 #include "synth/motion.h"
 
 namespace mhslam::synth {
 namespace {
 
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    }
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-// A map node of the scene file, read key by key; Done() rejects the keys not read.
-class Node {
- public:
-  Node(const YAML::Node& node, std::string path, const std::string& file)
-      : node_(node), path_(std::move(path)), file_(file) {}
-
-  [[noreturn]] void Fail(const YAML::Node& at, const std::string& key, const std::string& what) const {
-    const YAML::Mark mark = at.Mark();
-    const int line = mark.line >= 0 ? mark.line + 1 : 0;
-    const std::string col = mark.column >= 0 ? "column " + std::to_string(mark.column + 1) + ": " : "";
-    throw InputError(file_, line, col + Path(key) + ": " + what);
-  }
-  [[noreturn]] void Fail(const std::string& what) const { Fail(node_, "", what); }
-
-  std::string Path(const std::string& key) const {
-    if (key.empty()) return path_.empty() ? "(top level)" : path_;
-    return path_.empty() ? key : path_ + "." + key;
-  }
-
-  void ExpectMap() const {
-    if (!node_.IsMap()) Fail("expected a map of keys");
-  }
-
-  bool Has(const std::string& key) {
-    seen_.insert(key);
-    return node_[key].IsDefined() && !node_[key].IsNull();
-  }
-  YAML::Node Raw(const std::string& key) {
-    seen_.insert(key);
-    return node_[key];
-  }
-  Node Child(const std::string& key) {
-    Node child(Raw(key), Path(key), file_);
-    child.ExpectMap();
-    return child;
-  }
-  // Children of a sequence-valued key.
-  std::vector<Node> Items(const std::string& key) {
-    const YAML::Node seq = Raw(key);
-    if (!seq.IsSequence()) Fail(seq, key, "expected a sequence");
-    std::vector<Node> out;
-    for (size_t i = 0; i < seq.size(); ++i) out.emplace_back(seq[i], Path(key) + "[" + std::to_string(i) + "]", file_);
-    return out;
-  }
-
-  template <typename T>
-  void Get(const std::string& key, T* out) {
-    if (Has(key)) *out = Convert<T>(node_[key], key);
-  }
-  template <typename T>
-  void Get(const std::string& key, std::optional<T>* out) {
-    if (Has(key)) *out = Convert<T>(node_[key], key);
-  }
-  template <typename T>
-  T Required(const std::string& key) {
-    if (!Has(key)) Fail(node_, key, "missing (required)");
-    return Convert<T>(node_[key], key);
-  }
-  template <typename E>
-  void GetEnum(const std::string& key, E* out, const std::function<std::optional<E>(const std::string&)>& parse,
-               const std::string& choices) {
-    if (!Has(key)) return;
-    const std::string s = Convert<std::string>(node_[key], key);
-    const auto v = parse(s);
-    if (!v) Fail(node_[key], key, "'" + s + "' is not one of " + choices);
-    *out = *v;
-  }
-
-  void Done() const {
-    if (!node_.IsMap()) return;
-    for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
-      if (seen_.count(key)) continue;
-      std::string best;
-      size_t best_d = 1000;
-      for (const std::string& k : seen_) {
-        const size_t d = EditDistance(key, k);
-        if (d < best_d) best_d = d, best = k;
-      }
-      Fail(kv.first, key, "unknown key" + (best.empty() ? std::string() : " (did you mean '" + best + "'?)"));
-    }
-  }
-
-  const YAML::Node& yaml() const { return node_; }
-  const std::string& path() const { return path_; }
-
-  template <typename T>
-  T Convert(const YAML::Node& n, const std::string& key) const;
-
- private:
-  YAML::Node node_;
-  std::string path_;
-  const std::string& file_;
-  std::set<std::string> seen_;
-};
-
-template <>
-double Node::Convert<double>(const YAML::Node& n, const std::string& key) const {
-  double v = 0.0;
-  if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v)) Fail(n, key, "expected a number");
-  return v;
-}
-template <>
-int Node::Convert<int>(const YAML::Node& n, const std::string& key) const {
-  int v = 0;
-  if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) Fail(n, key, "expected an integer");
-  return v;
-}
-template <>
-uint32_t Node::Convert<uint32_t>(const YAML::Node& n, const std::string& key) const {
-  long long v = 0;
-  if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v) || v < 0 || v > 0xffffffffLL) {
-    Fail(n, key, "expected a non-negative integer (32 bits)");
-  }
-  return static_cast<uint32_t>(v);
-}
-template <>
-bool Node::Convert<bool>(const YAML::Node& n, const std::string& key) const {
-  bool v = false;
-  if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) Fail(n, key, "expected true or false");
-  return v;
-}
-template <>
-std::string Node::Convert<std::string>(const YAML::Node& n, const std::string& key) const {
-  if (!n.IsScalar()) Fail(n, key, "expected a string");
-  return n.Scalar();
-}
-template <>
-Eigen::Vector2d Node::Convert<Eigen::Vector2d>(const YAML::Node& n, const std::string& key) const {
-  if (!n.IsSequence() || n.size() != 2) Fail(n, key, "expected [x, y] (2 numbers)");
-  return {Convert<double>(n[0], key), Convert<double>(n[1], key)};
-}
-template <>
-Eigen::Vector3d Node::Convert<Eigen::Vector3d>(const YAML::Node& n, const std::string& key) const {
-  if (!n.IsSequence() || n.size() != 3) Fail(n, key, "expected [x, y, z] (3 numbers)");
-  return {Convert<double>(n[0], key), Convert<double>(n[1], key), Convert<double>(n[2], key)};
-}
-template <>
-std::vector<std::string> Node::Convert<std::vector<std::string>>(const YAML::Node& n, const std::string& key) const {
-  if (!n.IsSequence()) Fail(n, key, "expected a sequence of strings");
-  std::vector<std::string> out;
-  for (const auto& e : n) out.push_back(Convert<std::string>(e, key));
-  return out;
-}
+using Node = YamlMap;
 
 Material ReadMaterial(Node n) {
   n.ExpectMap();
@@ -425,15 +270,7 @@ std::vector<Material> DefaultMaterials() {
 }
 
 Scene ParseScene(const std::string& text, const std::string& name) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(name, e.mark.line >= 0 ? e.mark.line + 1 : 0,
-                     (e.mark.column >= 0 ? "column " + std::to_string(e.mark.column + 1) + ": " : std::string()) +
-                         "not valid YAML: " + e.msg);
-  }
-  Scene scene = ReadScene(root, name);
+  Scene scene = ReadScene(ParseYaml(text, name), name);
   scene.Check();
   const SceneGeometry geometry = BuildGeometry(scene);
   CheckTrajectoryInFreeSpace(scene, geometry, Motion(scene.trajectory));

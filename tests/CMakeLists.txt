@@ -62,3 +62,12 @@ target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::g
                       nlohmann_json::nlohmann_json mhslam_warnings)
 target_compile_definitions(eval_run_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(eval_run_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_eval)
+
+# The regression suite: profiles, job lists and merges (fast), and end to end on small
+# cuts of the scenes (render + run through the CLI; the seq04 render is cached).
+add_executable(suite_test suite_test.cpp)
+target_link_libraries(suite_test PRIVATE mhslam_testing mhslam_suite GTest::gtest_main nlohmann_json::nlohmann_json
+                      mhslam_warnings)
+target_compile_definitions(suite_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
+gtest_discover_tests(suite_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+add_dependencies(suite_test mhslam)

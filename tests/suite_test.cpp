@@ -1,0 +1,317 @@
+// The regression suite: profiles, job lists, the merge of job outputs into tables and
+// gates (on job outputs with known figures), and end to end on small scenes: the
+// suite run directly and as an emitted job list merged afterwards give the same table,
+// and disabling the room factor trips seq04's gate.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "suite/process.h"
+#include "suite/profile.h"
+#include "suite/suite.h"
+#include "testing.h"
+
+namespace mhslam::suite {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using testing::RunCli;
+using testing::TempDir;
+using Json = nlohmann::json;
+
+std::string SceneFile(const std::string& name) { return std::string(MHSLAM_SOURCE_DIR) + "/scenes/" + name + ".yaml"; }
+
+// A profile with two scenes (the small ones) and gates on each kind of figure.
+std::string TwoSceneProfile() {
+  return "profile: test\n"
+         "seeds: 2\n"
+         "variants:\n"
+         "  baseline: {run: [--mode, baseline]}\n"
+         "  semantic: {run: [--mode, semantic]}\n"
+         "  walls: {run: [--mode, semantic, --no-rooms], about: walls only}\n"
+         "default_variants: [baseline, semantic]\n"
+         "scenes:\n"
+         "  - name: wall\n"
+         "    scene: " + SceneFile("marker_wall_small") + "\n"
+         "    fps: 10\n"
+         "    end: 8\n"
+         "    gates:\n"
+         "      baseline: {ate_rmse_m: 0.2, tracked_min: 0.9}\n"
+         "      semantic: {vs_baseline: -0.1, wall_angle_median_deg: 1.0}\n"
+         "  - name: corridor\n"
+         "    scene: " + SceneFile("corridor_small") + "\n"
+         "    variants: [baseline, semantic, walls]\n"
+         "    gates:\n"
+         "      semantic: {vs_baseline: 0.02, room_recall_min: 1.0}\n";
+}
+
+TEST(SuiteProfile, ParsesScenesVariantsAndGates) {
+  TempDir tmp;
+  const Profile p = ParseProfile(TwoSceneProfile(), tmp.File("test.yaml"));
+  EXPECT_EQ(p.name, "test");
+  EXPECT_EQ(p.seeds, 2);
+  ASSERT_EQ(p.variants.size(), 3u);
+  EXPECT_EQ(p.variants[2].run_args, (std::vector<std::string>{"--mode", "semantic", "--no-rooms"}));
+  ASSERT_EQ(p.scenes.size(), 2u);
+  EXPECT_EQ(p.scenes[0].variants, (std::vector<std::string>{"baseline", "semantic"}));
+  EXPECT_EQ(*p.scenes[0].fps, 10.0);
+  EXPECT_EQ(*p.scenes[0].end_s, 8.0);
+  EXPECT_FALSE(p.scenes[1].fps);
+  EXPECT_EQ(p.scenes[1].variants.size(), 3u);
+  ASSERT_EQ(p.scenes[0].gates.at("semantic").size(), 2u);
+  EXPECT_EQ(p.scenes[0].gates.at("semantic")[0].figure, "vs_baseline");
+  EXPECT_EQ(p.scenes[0].gates.at("semantic")[0].bound, -0.1);
+}
+
+TEST(SuiteProfile, TheShippedProfilesParse) {
+  for (const char* name : {"ci", "full"}) {
+    const Profile p = ReadProfile(ResolveProfilePath(name, MHSLAM_SOURCE_DIR));
+    EXPECT_EQ(p.name, name);
+    // the six paper-analog scenes are in both
+    for (const char* s : {"seq01", "seq02", "seq03", "seq04", "seq05", "seq06"}) EXPECT_TRUE(p.FindScene(s)) << name << " " << s;
+  }
+}
+
+void ExpectProfileError(const std::string& text, const std::string& what, int line) {
+  try {
+    ParseProfile(text, "/tmp/p.yaml");
+    ADD_FAILURE() << "no error for " << what;
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(what));
+    EXPECT_EQ(e.file(), "/tmp/p.yaml");
+    EXPECT_EQ(e.line(), line) << e.what();
+  }
+}
+
+TEST(SuiteProfile, BadProfilesNameTheLineAndKey) {
+  const std::string head = "profile: t\nvariants:\n  baseline: {run: [--mode, baseline]}\nscenes:\n";
+  const std::string scene = "  - name: w\n    scene: " + SceneFile("marker_wall_small") + "\n";
+  ExpectProfileError(head + scene + "    fsp: 10\n", "unknown key (did you mean 'fps'?)", 7);
+  ExpectProfileError(head + scene + "    variants: [baseline, semantc]\n", "'semantc' is not a variant", 7);
+  ExpectProfileError(head + scene + "    gates: {baseline: {ate_rmse: 0.1}}\n", "did you mean 'ate_rmse_m'", 7);
+  ExpectProfileError(head + scene + "    gates: {baseline: {ate_rmse_m: fast}}\n", "expected a number", 7);
+  ExpectProfileError(head + scene + "    fps: -1\n", "expected a frame rate > 0", 7);
+  ExpectProfileError(head + "  - name: w\n    scene: /nonexistent/x.yaml\n", "no scene file /nonexistent/x.yaml", 6);
+  ExpectProfileError(head + scene + scene, "'w' is listed twice", 7);
+  ExpectProfileError("profile: t\nvariants:\n  baseline: {run: [--mode, baseline, -o, x]}\nscenes: []\n",
+                     "'-o' is the suite's to set", 3);
+  ExpectProfileError("profile: t\nvariants:\n  baseline: {run: [--mode, baseline]}\nscenes: [\n", "not valid YAML", 5);
+}
+
+TEST(SuiteJobs, ListsEveryVariantOfEverySeedAndFilters) {
+  TempDir tmp;
+  const Profile p = ParseProfile(TwoSceneProfile(), tmp.File("test.yaml"));
+  SuiteOptions o;
+  o.out_dir = tmp.File("out");
+  std::vector<Job> jobs = ListJobs(p, o);
+  ASSERT_EQ(jobs.size(), 2u * 2 + 2u * 3);
+  EXPECT_EQ(jobs[0].Label(), "wall baseline s1");
+  EXPECT_EQ(jobs[3].Label(), "wall semantic s2");
+  EXPECT_EQ(jobs[9].Label(), "corridor walls s2");
+  o.scenes = {"corridor"};
+  o.variants = {"walls"};
+  o.seeds = 1;
+  jobs = ListJobs(p, o);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0].Label(), "corridor walls s1");
+  // A job's command names everything it needs (absolute paths): it runs anywhere.
+  o.extra_run_args["walls"] = {"--features", "1000"};
+  const std::string cmd = ShellCommand(JobCommand(jobs[0], p, o));
+  EXPECT_THAT(cmd, HasSubstr(" suite job --profile " + fs::absolute(tmp.File("test.yaml")).lexically_normal().string()));
+  EXPECT_THAT(cmd, HasSubstr("--scene corridor --variant walls --seed 1"));
+  EXPECT_THAT(cmd, HasSubstr("--variant-flags 'walls=--features 1000'"));
+  o.scenes = {"nowhere"};
+  EXPECT_THROW(ListJobs(p, o), InputError);
+  o.scenes.clear();
+  o.extra_run_args["semantics"] = {"--no-rooms"};
+  EXPECT_THROW(ListJobs(p, o), InputError);
+}
+
+// A finished job's outputs, with the figures given.
+struct FakeRun {
+  std::string scene, variant;
+  int seed = 1;
+  double rmse = 0.1, tracked = 1.0;
+  std::optional<double> wall_angle, room_recall;
+  bool failed = false;
+};
+
+FakeRun Fake(const std::string& scene, const std::string& variant, int seed, double rmse, double tracked = 1.0,
+             std::optional<double> wall_angle = std::nullopt, std::optional<double> room_recall = std::nullopt,
+             bool failed = false) {
+  FakeRun r;
+  r.scene = scene, r.variant = variant, r.seed = seed, r.rmse = rmse, r.tracked = tracked;
+  r.wall_angle = wall_angle, r.room_recall = room_recall, r.failed = failed;
+  return r;
+}
+
+void WriteFakeRun(const std::string& dir, const FakeRun& r) {
+  const fs::path run = fs::path(dir) / "runs" / r.scene / ("s" + std::to_string(r.seed)) / r.variant;
+  fs::create_directories(run);
+  Json job = {{"scene", r.scene}, {"variant", r.variant}, {"seed", r.seed}, {"status", r.failed ? "failed" : "ok"}};
+  if (r.failed) job["error"] = "run exited with status 1";
+  WriteFileAtomic((run / "job.json").string(), job.dump());
+  if (r.failed) return;
+  Json m = {{"sequence", r.scene}, {"mode", r.variant}, {"tracked_ratio", r.tracked}, {"path_length_m", 10.0}};
+  m["ate"] = {{"se3", {{"rmse", r.rmse}, {"std", r.rmse / 2}}}, {"se3_percent_of_path", 10.0 * r.rmse}};
+  m["walls"] = {{"map", r.wall_angle ? 2 : 0}, {"truth", nullptr}, {"lidar", nullptr}};
+  if (r.wall_angle) {
+    m["walls"]["truth"] = {{"median_angle_deg", *r.wall_angle}, {"median_offset_m", 0.01}, {"precision", 1.0},
+                           {"recall", 1.0}, {"reference_walls", 2}, {"matched", Json::array({1, 2})}};
+  }
+  m["rooms"] = {{"map", r.room_recall ? 1 : 0}, {"truth", nullptr}, {"lidar", nullptr}};
+  if (r.room_recall) {
+    m["rooms"]["truth"] = {{"recall", *r.room_recall}, {"precision", 1.0}, {"median_centre_m", 0.02},
+                           {"reference_rooms", 1}, {"matched", Json::array({1})}};
+  }
+  WriteFileAtomic((run / "metrics.json").string(), m.dump());
+}
+
+TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
+  TempDir tmp;
+  const Profile p = ParseProfile(TwoSceneProfile(), tmp.File("test.yaml"));
+  const std::string dir = tmp.File("a");
+  // wall: baseline 0.10/0.14 (mean 0.12), semantic 0.09/0.11 (mean 0.10: -16.7 %, passes -10 %)
+  WriteFakeRun(dir, Fake("wall", "baseline", 1, 0.10, 0.95));
+  WriteFakeRun(dir, Fake("wall", "baseline", 2, 0.14, 0.93));
+  WriteFakeRun(dir, Fake("wall", "semantic", 1, 0.09, 1.0, 0.5));
+  WriteFakeRun(dir, Fake("wall", "semantic", 2, 0.11, 1.0, 1.6));  // mean angle 1.05 > 1.0: fails
+  // corridor: baseline 0.2, semantic 0.21 (+5 % > +2 %: fails), room recall 0.5 < 1
+  WriteFakeRun(dir, Fake("corridor", "baseline", 1, 0.2));
+  WriteFakeRun(dir, Fake("corridor", "semantic", 1, 0.21, 1.0, 0.8, 0.5));
+  WriteFakeRun(dir, Fake("corridor", "walls", 1, 0.19, 1.0, 0.8));
+  MergeOptions mo;
+  mo.plots = false;
+  mo.quiet = true;
+  const MergeOutcome outcome = MergeSuite({dir}, tmp.File("out"), &p, mo);
+  EXPECT_EQ(outcome.runs, 7u);
+  EXPECT_EQ(outcome.failed, 0u);
+  EXPECT_FALSE(outcome.Passed());
+  ASSERT_EQ(outcome.gate_failures.size(), 3u) << ::testing::PrintToString(outcome.gate_failures);
+  EXPECT_THAT(outcome.gate_failures[0], HasSubstr("wall semantic wall_angle_median_deg = 1.05 deg > 1.00 deg"));
+  EXPECT_THAT(outcome.gate_failures[1], HasSubstr("corridor semantic vs_baseline = +5.0 % > +2.0 %"));
+  EXPECT_THAT(outcome.gate_failures[2], HasSubstr("corridor semantic room_recall_min = 50.0 % < 100.0 %"));
+
+  const Json summary = Json::parse(ReadFile(tmp.File("out/summary.json")));
+  EXPECT_FALSE(summary["passed"].get<bool>());
+  bool found = false;
+  for (const Json& c : summary["cells"]) {
+    if (c["scene"] == "wall" && c["variant"] == "baseline") {
+      found = true;
+      EXPECT_NEAR(c["figures"]["ate_rmse_m"]["mean"].get<double>(), 0.12, 1e-12);
+      EXPECT_NEAR(c["figures"]["ate_rmse_m"]["std"].get<double>(), std::sqrt(0.0008), 1e-12);
+    }
+  }
+  EXPECT_TRUE(found);
+  // Table II: mean ± std over the seeds, the better mode in bold; the ablation against the baseline.
+  const std::string ate = ReadFile(tmp.File("out/ate.md"));
+  EXPECT_THAT(ate, HasSubstr("| wall | 0.120 ± 0.028 | 0.060 | **0.100 ± 0.014** | 0.050 |"));
+  EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % | 0.190 | -5.0 % |"));
+  EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
+  EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 3 of 6 failed."));
+}
+
+TEST(SuiteMerge, FailedAndMissingRunsFailTheirGatesAndPiecesMergeAcrossFolders) {
+  TempDir tmp;
+  const Profile p = ParseProfile(TwoSceneProfile(), tmp.File("test.yaml"));
+  SuiteOptions o;
+  o.out_dir = tmp.File("a");
+  o.scenes = {"wall"};
+  o.seeds = 1;
+  WriteSuiteJson(p, o, ListJobs(p, o));  // asks for wall baseline s1 and wall semantic s1
+  WriteFakeRun(tmp.File("a"), Fake("wall", "baseline", 1, 0.10, 0.95));
+  MergeOptions mo;
+  mo.plots = false;
+  mo.quiet = true;
+  MergeOutcome outcome = MergeSuite({tmp.File("a")}, tmp.File("out"), nullptr, mo);  // the profile of suite.json
+  EXPECT_EQ(outcome.missing, 1u);
+  EXPECT_FALSE(outcome.Passed());
+  ASSERT_EQ(outcome.gate_failures.size(), 2u);
+  EXPECT_THAT(outcome.gate_failures[0], HasSubstr("wall semantic vs_baseline: not measured (no run)"));
+
+  // The semantic run from another machine, failed: its gates fail, naming why.
+  WriteFakeRun(tmp.File("b"), Fake("wall", "semantic", 1, 0, 0, std::nullopt, std::nullopt, true));
+  outcome = MergeSuite({tmp.File("a"), tmp.File("b")}, tmp.File("out"), nullptr, mo);
+  EXPECT_EQ(outcome.missing, 0u);
+  EXPECT_EQ(outcome.failed, 1u);
+  EXPECT_THAT(outcome.gate_failures[0], HasSubstr("not measured (seed 1 failed: run exited with status 1)"));
+
+  // ... re-run and fine: all gates pass.
+  fs::remove_all(tmp.File("b"));
+  WriteFakeRun(tmp.File("b"), Fake("wall", "semantic", 1, 0.08, 1.0, 0.5));
+  outcome = MergeSuite({tmp.File("a"), tmp.File("b")}, tmp.File("out"), nullptr, mo);
+  EXPECT_TRUE(outcome.Passed()) << ::testing::PrintToString(outcome.gate_failures);
+
+  // The same job in two folders is an error naming both.
+  WriteFakeRun(tmp.File("c"), Fake("wall", "semantic", 1, 0.08, 1.0, 0.5));
+  try {
+    MergeSuite({tmp.File("a"), tmp.File("b"), tmp.File("c")}, tmp.File("out"), nullptr, mo);
+    ADD_FAILURE() << "no error for a job merged twice";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("is also in"));
+  }
+  // A folder without suite.json needs the profile.
+  EXPECT_THROW(MergeSuite({tmp.File("b")}, tmp.File("out"), nullptr, mo), InputError);
+}
+
+std::string Quoted(const std::string& s) { return ShellQuote(s); }
+
+// A tiny profile: the small wall scene, 8 s at 10 frames/s, both modes.
+std::string TinyProfile(const std::string& gate) {
+  return "profile: tiny\nvariants:\n  baseline: {run: [--mode, baseline]}\n  semantic: {run: [--mode, semantic]}\n"
+         "scenes:\n  - name: wall\n    scene: " + SceneFile("marker_wall_small") + "\n    fps: 10\n    end: 8\n"
+         "    gates:\n      baseline: {" + gate + "}\n";
+}
+
+TEST(SuiteEndToEnd, DirectRunAndEmittedJobsMergedGiveTheSameTable) {
+  TempDir tmp;
+  const std::string profile = tmp.Write("tiny.yaml", TinyProfile("tracked_min: 0.5, ate_rmse_m: 1.0"));
+  std::string out, err;
+  ASSERT_EQ(RunCli("suite --profile " + Quoted(profile) + " -o " + Quoted(tmp.File("direct")) + " --jobs 2 --no-plots",
+                   &out, &err), 0) << err;
+  EXPECT_THAT(err, HasSubstr("all gates passed"));
+  for (const char* f : {"ate.md", "ate.csv", "ate.tex", "walls.md", "gates.md", "summary.json", "index.md"}) {
+    EXPECT_TRUE(fs::is_regular_file(tmp.File(std::string("direct/") + f))) << f;
+  }
+  // The job list, run by a shell (as GNU parallel or a Slurm array would), then merged.
+  ASSERT_EQ(RunCli("suite --profile " + Quoted(profile) + " -o " + Quoted(tmp.File("emitted")) + " --emit-jobs " +
+                   Quoted(tmp.File("jobs.txt")) + " --cache " + Quoted(tmp.File("direct/sequences")), &out, &err), 0) << err;
+  const std::string jobs = ReadFile(tmp.File("jobs.txt"));
+  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 2);
+  ASSERT_EQ(std::system(("bash -e " + Quoted(tmp.File("jobs.txt")) + " > /dev/null 2>&1").c_str()), 0);
+  ASSERT_EQ(RunCli("suite --merge " + Quoted(tmp.File("emitted")) + " -o " + Quoted(tmp.File("merged")) + " --no-plots -q",
+                   &out, &err), 0) << err;
+  EXPECT_EQ(ReadFile(tmp.File("merged/ate.csv")), ReadFile(tmp.File("direct/ate.csv")));
+  // --resume keeps finished jobs.
+  ASSERT_EQ(RunCli("suite --profile " + Quoted(profile) + " -o " + Quoted(tmp.File("direct")) + " --resume --no-plots",
+                   &out, &err), 0) << err;
+  EXPECT_THAT(err, HasSubstr("0 to run, 2 kept from before"));
+
+  // A bound the run cannot meet: exit status 3, the figure named.
+  const std::string strict = tmp.Write("strict.yaml", TinyProfile("ate_rmse_m: 0.0001"));
+  EXPECT_EQ(RunCli("suite --merge " + Quoted(tmp.File("direct")) + " --profile " + Quoted(strict) + " -o " +
+                   Quoted(tmp.File("strict")) + " --no-plots -q", &out, &err), 3);
+  EXPECT_THAT(err, HasSubstr("suite: gate failed: wall baseline ate_rmse_m = "));
+}
+
+// The deliberately worsened factor: seq04 of the ci profile with the room layer off.
+TEST(SuiteEndToEnd, DisablingTheRoomFactorTripsTheSeq04Gate) {
+  TempDir tmp;
+  std::string out, err;
+  const std::string cache = std::string(MHSLAM_TEST_CACHE) + "/suite_sequences";
+  const int rc = RunCli("suite --profile ci --scenes seq04 --variants semantic --variant-flags semantic=--no-rooms -o " +
+                            Quoted(tmp.File("worse")) + " --cache " + Quoted(cache) + " --no-plots -q",
+                        &out, &err);
+  EXPECT_EQ(rc, 3) << err;
+  EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic room_recall_min: not measured"));
+}
+
+}  // namespace
+}  // namespace mhslam::suite
