@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The README's first command: sets up a fresh Debian 12 machine and runs the main job.
 #
-# Today the main job is trajectory evaluation: it builds mhslam and evaluates the
-# reference trajectories of ../shared/testdata (TUM RGB-D fr2_desk with ORB-SLAM2
-# estimates, as shipped with evo), read in place, and prints the results table.
-# Results go to out/demo/ (JSON per evaluation, table.md).
+# It builds mhslam, evaluates the reference trajectories of ../shared/testdata (TUM
+# RGB-D fr2_desk with ORB-SLAM2 estimates, as shipped with evo: the evaluation agrees
+# with evo and the TUM tools), renders the small corridor and extracts its LiDAR walls,
+# then runs the suite's demo profile: the small marker wall rendered, the SLAM in both
+# modes, evaluated, Table II printed and plotted. Results go to out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
@@ -66,17 +67,11 @@ PY
 echo
 echo "Rendered scenes/corridor_small.yaml (90 frames) into $out/corridor_small; walls of its LiDAR reference:"
 "$mhslam" eval planes "$out/corridor_small/lidar.pcd" --json "$out/corridor_small_planes.json"
-# The SLAM (baseline mode) on a small rendered scene, evaluated against its ground truth.
-"$mhslam" render scenes/marker_wall_small.yaml -o "$out/marker_wall_small" --spp 1 --quiet
-"$mhslam" run "$out/marker_wall_small" --mode baseline -o "$out/marker_wall_small-base" --quiet
-"$mhslam" run "$out/marker_wall_small" --mode semantic -o "$out/marker_wall_small-sem" --quiet
+# The SLAM on a small rendered scene, both modes, through the regression suite (render,
+# run, evaluate, Table II, plots, gates): scenes/profiles/demo.yaml.
 echo
-echo "SLAM on scenes/marker_wall_small.yaml, both modes, evaluated against the exact ground truth:"
-"$mhslam" eval "$out/marker_wall_small" "$out/marker_wall_small-base"
-"$mhslam" eval "$out/marker_wall_small" "$out/marker_wall_small-sem"
-echo
-echo "Table II form (ATE, metres; the lower RMSE in bold):"
-"$mhslam" eval table "$out/marker_wall_small-base" "$out/marker_wall_small-sem" --format md | tee "$out/ate.md"
-/usr/bin/python3 scripts/plot.py "$out/marker_wall_small" "$out/marker_wall_small-base" "$out/marker_wall_small-sem" \
-  -o "$out/plots"
+echo "SLAM on scenes/marker_wall_small.yaml, both modes, evaluated against the exact ground truth (mhslam suite):"
+"$mhslam" suite --profile demo -o "$out/suite" --jobs "$jobs"
+cp "$out/suite/ate.md" "$out/ate.md"
+echo "demo: Table II form in $out/suite/ate.md, plots in $out/suite/plots/, everything on $out/suite/index.md" >&2
 echo "demo: results in $out" >&2
