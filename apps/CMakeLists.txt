@@ -4,7 +4,8 @@ add_executable(mhslam
   eval_cli.cpp
   render_cli.cpp
   run_cli.cpp
-  suite_cli.cpp)
+  suite_cli.cpp
+  view_cli.cpp)
 target_link_libraries(mhslam PRIVATE mhslam_core mhslam_eval mhslam_synth mhslam_slam mhslam_suite CLI11::CLI11 Threads::Threads mhslam_warnings)
 # The checkout, for the scripts the suite runs (scripts/plot.py) and its profiles.
 target_compile_definitions(mhslam PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

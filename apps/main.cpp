@@ -12,6 +12,7 @@
 #include "apps/render_cli.h"
 #include "apps/run_cli.h"
 #include "apps/suite_cli.h"
+#include "apps/view_cli.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   mhslam::apps::AddRunCommand(app);
   mhslam::apps::AddBagCommands(app);
   mhslam::apps::AddSuiteCommand(app);
+  mhslam::apps::AddViewCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -17,3 +17,6 @@ target_compile_definitions(frontend_bench PRIVATE MHSLAM_SOURCE_DIR="${PROJECT_S
 
 add_executable(slam_bench slam_bench.cpp)
 target_link_libraries(slam_bench PRIVATE mhslam_slam benchmark::benchmark mhslam_warnings)
+
+add_executable(view_bench view_bench.cpp)
+target_link_libraries(view_bench PRIVATE mhslam_eval benchmark::benchmark mhslam_warnings)

@@ -495,14 +495,17 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
 
   // Plots: per scene (seed 1), then the suite's.
   std::vector<std::string> plotted;
+  std::map<std::string, std::string> mapped;  // scene -> the variant whose map was drawn
   if (options.plots && !scenes.empty()) {
     fs::create_directories(out("plots"));
     const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
     const std::string scripts = (fs::path(options.source_dir.empty() ? "." : options.source_dir) / "scripts").string();
     for (const std::string& scene : scenes) {
       std::vector<std::string> argv = {python, scripts + "/plot.py"};
+      // The first seed's runs of every variant (each seed's runs share one folder).
       std::string seed_dir;
       std::vector<std::string> run_dirs;
+      const RunRecord* shown = nullptr;  // the map drawn: the semantic run, else the first
       for (const std::string& v : variants) {
         const auto* rs = runs_of(scene, v);
         if (!rs) continue;
@@ -510,7 +513,9 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
           if (r->seed == (*rs)[0]->seed && r->metrics &&
               fs::is_regular_file(fs::path(r->run_dir) / "trajectory_aligned.txt")) {
             if (seed_dir.empty()) seed_dir = r->seed_dir;
-            if (r->seed_dir == seed_dir) run_dirs.push_back(r->run_dir);
+            if (r->seed_dir != seed_dir) continue;
+            run_dirs.push_back(r->run_dir);
+            if (!shown || (r->variant == "semantic" && shown->variant != "semantic")) shown = r;
           }
         }
       }
@@ -524,6 +529,16 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
         plotted.push_back(scene);
       } else {
         std::cerr << "suite: warning: the plots of " << scene << " failed; see " << log << "\n";
+      }
+      // The map, over the sequence's LiDAR cloud when it is still at hand.
+      if (shown) {
+        std::vector<std::string> view = {options.mhslam.empty() ? SelfExecutable() : options.mhslam, "view", shown->run_dir,
+                                         "-o", out("plots/" + scene + "/map.png"), "--size", "1200x600",
+                                         "--ground-truth", (fs::path(shown->seed_dir) / "groundtruth.txt").string()};
+        const fs::path cloud = fs::path(shown->job.value("sequence", "")) / "lidar.pcd";
+        if (shown->job.contains("sequence") && fs::is_regular_file(cloud)) view.insert(view.end(), {"--reference-cloud", cloud.string()});
+        if (RunProcess(view, log) == 0) mapped[scene] = shown->variant;
+        else std::cerr << "suite: warning: the map render of " << scene << " failed; see " << log << "\n";
       }
     }
     if (!scenes.empty() &&
@@ -576,6 +591,10 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
     for (const std::string& scene : plotted) {
       index += "### " + scene + "\n\n![ATE over time](plots/" + scene + "/ate_over_time.png) ![top view](plots/" + scene +
                "/top_down.png)\n\n";
+      if (mapped.count(scene)) {
+        index += "The map of the " + mapped[scene] + " run (seed 1): points by wall, markers, rooms, trajectory (blue) "
+                 "over the ground truth and the LiDAR reference:\n\n![map](plots/" + scene + "/map.png)\n\n";
+      }
     }
   }
   WriteFileAtomic(out("index.md"), index);

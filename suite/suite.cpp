@@ -367,6 +367,7 @@ int RunSuite(const Profile& profile, const SuiteOptions& options) {
   mo.plots = options.plots;
   mo.quiet = options.quiet;
   mo.source_dir = options.source_dir;
+  mo.mhslam = options.mhslam;
   const MergeOutcome outcome = MergeSuite({options.out_dir}, options.out_dir, &profile, mo);
   if (!options.quiet) {
     std::cerr << "suite " << profile.name << ": " << outcome.runs << " runs, " << failed << " failed, "

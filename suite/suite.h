@@ -67,6 +67,7 @@ struct MergeOptions {
   bool plots = true;
   bool quiet = false;
   std::string source_dir;  // for scripts/plot.py and scripts/plot_suite.py
+  std::string mhslam;      // the binary that draws the maps (`mhslam view`; default: this one)
 };
 
 struct MergeOutcome {

@@ -71,3 +71,6 @@ target_link_libraries(suite_test PRIVATE mhslam_testing mhslam_suite GTest::gtes
 target_compile_definitions(suite_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(suite_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 add_dependencies(suite_test mhslam)
+
+mhslam_test(map_view_test mhslam_eval opencv_imgcodecs)
+add_dependencies(map_view_test mhslam)
