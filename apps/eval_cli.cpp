@@ -129,14 +129,26 @@ void AddEvalCommands(CLI::App& app) {
   auto run_eval = std::make_shared<RunEvalArgs>();
   eval_cmd->add_option("SEQ", run_eval->seq, "sequence folder with groundtruth.txt (and gt_map.yaml, lidar.pcd)");
   eval_cmd->add_option("OUT", run_eval->run, "output folder of mhslam run");
+  eval_cmd->add_option("--reference-trajectory", run_eval->options.reference_trajectory,
+                       "real recordings: the reference trajectory (TUM, EuRoC, KITTI) instead of SEQ/groundtruth.txt; "
+                       "then `eval OUT` alone will do");
+  eval_cmd->add_option("--reference-cloud", run_eval->options.reference_cloud,
+                       "real recordings: the reference point cloud (PCD/PLY, the reference trajectory's frame) instead of "
+                       "SEQ/lidar.pcd");
+  eval_cmd->add_option("--name", run_eval->options.sequence_name, "the sequence's name in the tables (default: SEQ's folder)");
+  eval_cmd->add_option("--t-max-diff", run_eval->options.t_max_diff, "pose association, seconds")->capture_default_str();
   eval_cmd->add_option("--json", run_eval->json, "where metrics.json goes (default OUT/metrics.json)");
   eval_cmd->add_option("--rpe-delta", run_eval->options.rpe_delta_m, "RPE pair distance along the path, metres")
       ->capture_default_str();
   eval_cmd->add_flag("--quiet,-q", run_eval->quiet, "no printed summary");
   eval_cmd->callback([eval_cmd, run_eval] {
     if (!eval_cmd->get_subcommands().empty()) return;
-    if (run_eval->seq.empty() || run_eval->run.empty()) {
-      throw InputError("eval: give SEQ OUT (a sequence folder and a run's output folder), or a subcommand: ate, rpe, table, planes, reference-walls");
+    if (run_eval->run.empty() && !run_eval->seq.empty() && !run_eval->options.reference_trajectory.empty()) {
+      std::swap(run_eval->seq, run_eval->run);  // `eval OUT --reference-trajectory REF`
+    }
+    if (run_eval->run.empty()) {
+      throw InputError("eval: give SEQ OUT (a sequence folder and a run's output folder), OUT --reference-trajectory REF, "
+                       "or a subcommand: ate, rpe, table, planes, reference-walls");
     }
     const eval::RunMetrics m = eval::EvaluateRun(run_eval->seq, run_eval->run, run_eval->options);
     const std::string json = run_eval->json.empty() ? run_eval->run + "/metrics.json" : run_eval->json;

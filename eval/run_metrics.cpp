@@ -67,9 +67,11 @@ nlohmann::json WallsJson(const WallMetrics& w) {
 }
 
 std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, AlignmentMode mode, const std::string& gt_name,
-                              const std::string& est_name, std::vector<std::string>* notes, Sim3* alignment = nullptr) {
+                              const std::string& est_name, double t_max_diff, std::vector<std::string>* notes,
+                              Sim3* alignment = nullptr) {
   AteOptions o;
   o.alignment = mode;
+  o.association.t_max_diff = t_max_diff;
   o.keep_trajectories = false;
   try {
     const AteResult r = ComputeAte(gt, est, o, gt_name, est_name);
@@ -301,12 +303,25 @@ RoomMetrics LidarRoomErrors(const SlamMap& map, const std::vector<WallPlane>& es
 RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const RunMetricsOptions& options) {
   options.walls.Check();
   options.planes.Check();
+  if (!(options.t_max_diff > 0.0)) throw InputError("--t-max-diff: expected seconds > 0");
   RunMetrics m;
   m.run_dir = run_dir;
-  m.sequence = fs::path(seq_dir).lexically_normal().filename().string();
-  if (m.sequence.empty() || m.sequence == ".") m.sequence = fs::path(seq_dir).lexically_normal().parent_path().filename().string();
-  const std::string gt_path = (fs::path(seq_dir) / "groundtruth.txt").string();
-  if (!fs::is_regular_file(gt_path)) throw InputError(gt_path, 0, "missing: the sequence's ground truth (eval needs a rendered or referenced sequence)");
+  auto folder_name = [](const std::string& dir) {
+    std::string n = fs::path(dir).lexically_normal().filename().string();
+    if (n.empty() || n == ".") n = fs::path(dir).lexically_normal().parent_path().filename().string();
+    return n;
+  };
+  if (seq_dir.empty() && options.reference_trajectory.empty()) {
+    throw InputError("eval: give the sequence folder, or a reference trajectory (--reference-trajectory)");
+  }
+  m.sequence = !options.sequence_name.empty() ? options.sequence_name : !seq_dir.empty() ? folder_name(seq_dir) : folder_name(run_dir);
+  const std::string gt_path =
+      !options.reference_trajectory.empty() ? options.reference_trajectory : (fs::path(seq_dir) / "groundtruth.txt").string();
+  if (!fs::is_regular_file(gt_path)) {
+    throw InputError(gt_path, 0, options.reference_trajectory.empty()
+                                     ? "missing: the sequence's ground truth (eval needs a rendered sequence, or --reference-trajectory)"
+                                     : "missing: the reference trajectory");
+  }
   const std::string stats_path = (fs::path(run_dir) / "stats.json").string();
   nlohmann::json stats;
   try {
@@ -329,13 +344,14 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
   if (est.size() == 0) {
     m.notes.push_back(traj_path + ": no tracked frame");
   } else {
-    m.ate_se3 = Ate(gt, est, AlignmentMode::kSE3, gt_path, traj_path, &m.notes, &S);
+    m.ate_se3 = Ate(gt, est, AlignmentMode::kSE3, gt_path, traj_path, options.t_max_diff, &m.notes, &S);
     aligned = m.ate_se3.has_value();
     if (aligned) m.aligned_trajectory = ApplyAlignment(S, est);
-    m.ate_sim3 = Ate(gt, est, AlignmentMode::kSim3, gt_path, traj_path, &m.notes);
+    m.ate_sim3 = Ate(gt, est, AlignmentMode::kSim3, gt_path, traj_path, options.t_max_diff, &m.notes);
     RpeOptions ro;
     ro.delta = options.rpe_delta_m;
     ro.delta_unit = DeltaUnit::kMeters;
+    ro.association.t_max_diff = options.t_max_diff;
     try {
       const RpeResult r = ComputeRpe(gt, est, ro, gt_path, traj_path);
       m.rpe_translation_m = r.translation;
@@ -347,15 +363,15 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
   if (fs::is_regular_file(kf_path)) {
     const Trajectory kfs = ReadTrajectory(kf_path);
     if (kfs.size() > 0) {
-      m.ate_keyframes_se3 = Ate(gt, kfs, AlignmentMode::kSE3, gt_path, kf_path, &m.notes);
-      m.ate_keyframes_sim3 = Ate(gt, kfs, AlignmentMode::kSim3, gt_path, kf_path, &m.notes);
+      m.ate_keyframes_se3 = Ate(gt, kfs, AlignmentMode::kSE3, gt_path, kf_path, options.t_max_diff, &m.notes);
+      m.ate_keyframes_sim3 = Ate(gt, kfs, AlignmentMode::kSim3, gt_path, kf_path, options.t_max_diff, &m.notes);
     }
   }
 
   // The map, in the reference frame through the trajectory's SE(3) alignment.
   const std::string map_path = (fs::path(run_dir) / "map.yaml").string();
-  const std::string gt_map_path = (fs::path(seq_dir) / "gt_map.yaml").string();
-  const bool have_gt_map = fs::is_regular_file(gt_map_path);
+  const std::string gt_map_path = seq_dir.empty() ? std::string() : (fs::path(seq_dir) / "gt_map.yaml").string();
+  const bool have_gt_map = !gt_map_path.empty() && fs::is_regular_file(gt_map_path);
   if (fs::is_regular_file(map_path) && aligned) {
     const SlamMap map = ReadSlamMap(map_path);
     std::vector<double> pos, ang;
@@ -398,8 +414,16 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
         oriented.oriented = true;
         m.walls_truth = MatchWalls(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, oriented);
       }
-      const std::string lidar = (fs::path(seq_dir) / "lidar.pcd").string();
-      if (fs::is_regular_file(lidar)) {
+      const std::string lidar =
+          !options.reference_cloud.empty() ? options.reference_cloud
+          : seq_dir.empty()                ? std::string()
+                                           : (fs::path(seq_dir) / "lidar.pcd").string();
+      if (!options.reference_cloud.empty() && !fs::is_regular_file(lidar)) {
+        throw InputError(lidar, 0, "missing: the reference cloud");
+      }
+      if (lidar.empty()) {
+        m.notes.push_back("no reference cloud (--reference-cloud): no LiDAR wall comparison");
+      } else if (fs::is_regular_file(lidar)) {
         const std::vector<WallPlane> lidar_walls = LidarWallPlanes(lidar, options.planes, options.lidar_wall_sample_step_m);
         m.walls_lidar = MatchWalls(lidar_walls, est_walls, options.walls);
         if (!map.rooms.empty()) m.rooms_lidar = LidarRoomErrors(map, est_walls, lidar_walls, *m.walls_lidar, S);

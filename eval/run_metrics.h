@@ -75,6 +75,12 @@ struct AteFigures {
 };
 
 struct RunMetricsOptions {
+  // Real recordings (no rendered sequence): the reference trajectory (TUM, EuRoC or
+  // KITTI; e.g. a LiDAR SLAM's) and reference cloud (PCD/PLY, the same frame) instead of
+  // SEQ/groundtruth.txt and SEQ/lidar.pcd. With both given, SEQ may be empty.
+  std::string reference_trajectory, reference_cloud;
+  std::string sequence_name;             // the name in the tables (default: SEQ's folder, else the run's)
+  double t_max_diff = 0.01;              // pose association, seconds (a 10 Hz reference needs 0.05)
   double rpe_delta_m = 1.0;              // RPE over pairs this far apart along the path
   WallMatchOptions walls;
   PlaneExtractionOptions planes;         // LiDAR reference extraction
@@ -99,9 +105,10 @@ struct RunMetrics {
   Trajectory aligned_trajectory;  // the run's trajectory.txt through the SE(3) alignment (for plots)
 };
 
-// Throws InputError when SEQ lacks groundtruth.txt or OUT lacks trajectory.txt /
-// stats.json (naming the file); figures that cannot be computed (no tracked frame,
-// too short for the RPE delta) are left out with a note.
+// Throws InputError when SEQ lacks groundtruth.txt (and no reference trajectory is
+// given) or OUT lacks trajectory.txt / stats.json (naming the file); figures that
+// cannot be computed (no tracked frame, too short for the RPE delta) are left out with
+// a note.
 RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const RunMetricsOptions& options = {});
 
 std::string FormatRunMetricsJson(const RunMetrics& m);

@@ -62,6 +62,7 @@ target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::g
                       nlohmann_json::nlohmann_json mhslam_warnings)
 target_compile_definitions(eval_run_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(eval_run_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_eval)
+add_dependencies(eval_run_test mhslam)
 
 # The regression suite: profiles, job lists and merges (fast), and end to end on small
 # cuts of the scenes (render + run through the CLI; the seq04 render is cached).

@@ -223,6 +223,50 @@ TEST_F(EvalRun, BadRoomsInTheMapAreNamed) {
   EXPECT_THROW(ReadSlamMap(path), InputError);
 }
 
+// A real recording has no rendered sequence: its reference trajectory and cloud (a
+// LiDAR SLAM's, say) come as files. The same references as files give the same figures.
+TEST_F(EvalRun, RealRecordingReferencesGiveTheFiguresTheSequenceGives) {
+  const std::string run = MakeRun("real", "semantic", 1.0);
+  const RunMetrics from_seq = EvaluateRun(*seq_, run);
+  const std::string ref = tmp_.Write("reference.txt", ReadFile(*seq_ + "/groundtruth.txt"));
+  const std::string cloud = tmp_.Write("scan.pcd", ReadFile(*seq_ + "/lidar.pcd"));
+  RunMetricsOptions o;
+  o.reference_trajectory = ref;
+  o.reference_cloud = cloud;
+  const RunMetrics m = EvaluateRun("", run, o);
+  EXPECT_EQ(m.sequence, "real");  // the run's folder, without a sequence
+  ASSERT_TRUE(m.ate_se3 && from_seq.ate_se3);
+  EXPECT_EQ(m.ate_se3->stats.rmse, from_seq.ate_se3->stats.rmse);
+  EXPECT_FALSE(m.walls_truth);  // no gt_map.yaml: no exact truth
+  ASSERT_TRUE(m.walls_lidar && from_seq.walls_lidar);
+  EXPECT_EQ(m.walls_lidar->matched.size(), from_seq.walls_lidar->matched.size());
+  EXPECT_EQ(*m.walls_lidar->median_angle_deg, *from_seq.walls_lidar->median_angle_deg);
+  ASSERT_TRUE(m.rooms_lidar && from_seq.rooms_lidar);
+  EXPECT_EQ(*m.rooms_lidar->median_centre_m, *from_seq.rooms_lidar->median_centre_m);
+  // A reference at 10 Hz, its stamps half a camera frame (16.5 ms) off: paired only with
+  // a wider window than the default 10 ms.
+  Trajectory gt = ReadTrajectory(ref), slow;
+  for (size_t i = 0; i < gt.size(); i += 3) slow.Append(gt.stamps[i] + 0.0165, gt.pose(i));
+  WriteTrajectory(tmp_.File("slow.txt"), slow, TrajectoryFormat::kTum);
+  o.reference_trajectory = tmp_.File("slow.txt");
+  o.reference_cloud.clear();
+  o.sequence_name = "slow";
+  EXPECT_FALSE(EvaluateRun("", run, o).ate_se3);
+  o.t_max_diff = 0.05;
+  const RunMetrics wide = EvaluateRun("", run, o);
+  EXPECT_EQ(wide.sequence, "slow");
+  ASSERT_TRUE(wide.ate_se3);
+  EXPECT_GE(wide.ate_se3->stats.count + 1, slow.size());
+  EXPECT_LT(wide.ate_se3->stats.rmse, 0.02);  // the poses are the truth, 16.5 ms of motion off
+  EXPECT_FALSE(wide.walls_lidar);  // no cloud given
+  // Through the CLI: `eval OUT --reference-trajectory REF --reference-cloud CLOUD`.
+  std::string out, err;
+  ASSERT_EQ(testing::RunCli("eval " + run + " --reference-trajectory " + ref + " --reference-cloud " + cloud + " -q", &out, &err), 0) << err;
+  EXPECT_EQ(ReadRunRow(run).rmse, from_seq.ate_se3->stats.rmse);
+  EXPECT_EQ(testing::RunCli("eval " + run + " --reference-trajectory " + ref + " --reference-cloud " + tmp_.File("none.pcd"), &out, &err), 2);
+  EXPECT_NE(err.find("none.pcd: missing: the reference cloud"), std::string::npos) << err;
+}
+
 TEST_F(EvalRun, MissingFilesAreNamed) {
   const std::string run = MakeRun("broken", "baseline", 1.0);
   fs::remove(run + "/stats.json");
