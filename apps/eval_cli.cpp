@@ -162,17 +162,29 @@ void AddEvalCommands(CLI::App& app) {
   // --- eval table ---
   struct TableArgs {
     std::vector<std::string> runs;
-    std::string format = "md", out;
+    std::string format = "md", out, kind = "ate";
   };
   auto table = std::make_shared<TableArgs>();
-  CLI::App* table_cmd = eval_cmd->add_subcommand("table", "Table II: ATE RMSE/STD per sequence and mode, from metrics.json files");
+  CLI::App* table_cmd = eval_cmd->add_subcommand(
+      "table", "Table II (ATE RMSE/STD per sequence and mode), or the wall or room table, from metrics.json files");
+  table_cmd->add_option("--kind", table->kind, "ate (Table II), walls or rooms")
+      ->check(CLI::IsMember({"ate", "walls", "rooms"}))
+      ->capture_default_str();
   table_cmd->add_option("RUN", table->runs, "metrics.json files or run folders holding one")->required();
   table_cmd->add_option("--format", table->format, "md, csv or tex")->check(CLI::IsMember({"md", "csv", "tex"}))->capture_default_str();
   table_cmd->add_option("-o,--output", table->out, "write the table here (default: print it)");
   table_cmd->callback([table] {
-    std::vector<eval::RunRow> rows;
-    for (const std::string& r : table->runs) rows.push_back(eval::ReadRunRow(r));
-    const std::string text = eval::FormatAteTable(rows, *eval::ParseTableFormat(table->format));
+    const eval::TableFormat format = *eval::ParseTableFormat(table->format);
+    std::string text;
+    if (table->kind == "ate") {
+      std::vector<eval::RunRow> rows;
+      for (const std::string& r : table->runs) rows.push_back(eval::ReadRunRow(r));
+      text = eval::FormatAteTable(rows, format);
+    } else {
+      std::vector<eval::MapRow> rows;
+      for (const std::string& r : table->runs) rows.push_back(eval::ReadMapRow(r));
+      text = table->kind == "walls" ? eval::FormatWallTable(rows, format) : eval::FormatRoomTable(rows, format);
+    }
     if (table->out.empty()) {
       std::cout << text << std::flush;
     } else {

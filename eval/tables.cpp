@@ -45,11 +45,161 @@ std::string Number(double v) {
   return buf;
 }
 
+std::string MetricsPath(const std::string& path) {
+  return std::filesystem::is_directory(path) ? (std::filesystem::path(path) / "metrics.json").string() : path;
+}
+
+std::optional<double> JsonNumber(const nlohmann::json& j, std::initializer_list<const char*> keys) {
+  const nlohmann::json* n = &j;
+  for (const char* k : keys) {
+    if (!n->is_object() || !n->contains(k)) return std::nullopt;
+    n = &(*n)[k];
+  }
+  if (n->is_array()) return static_cast<double>(n->size());  // "matched": a count
+  if (!n->is_number()) return std::nullopt;
+  return n->get<double>();
+}
+
+// Rows grouped by (sequence, mode) in table order, the figures averaged over the runs.
+struct MapCell {
+  std::string sequence, mode;
+  std::vector<const MapRow*> runs;
+};
+
+std::vector<MapCell> GroupMapRows(const std::vector<MapRow>& rows) {
+  std::vector<MapCell> cells;
+  for (const MapRow& r : rows) {
+    auto it = std::find_if(cells.begin(), cells.end(), [&](const MapCell& c) { return c.sequence == r.sequence && c.mode == r.mode; });
+    if (it == cells.end()) {
+      cells.push_back({r.sequence, r.mode, {}});
+      it = cells.end() - 1;
+    }
+    it->runs.push_back(&r);
+  }
+  auto rank = [](const std::string& m) { return m == "baseline" ? 0 : m == "semantic" ? 1 : 2; };
+  std::sort(cells.begin(), cells.end(), [&](const MapCell& a, const MapCell& b) {
+    if (a.sequence != b.sequence) return a.sequence < b.sequence;
+    return rank(a.mode) != rank(b.mode) ? rank(a.mode) < rank(b.mode) : a.mode < b.mode;
+  });
+  return cells;
+}
+
+std::optional<double> CellMean(const MapCell& c, std::optional<double> MapRow::*field) {
+  double s = 0.0;
+  size_t n = 0;
+  for (const MapRow* r : c.runs) {
+    if (r->*field) s += *(r->*field), ++n;
+  }
+  if (!n) return std::nullopt;
+  return s / static_cast<double>(n);
+}
+
+struct MapColumn {
+  const char* title;
+  std::optional<double> MapRow::*field;
+  double scale;
+  int digits;  // < 0: a count (decimals only when averaged)
+};
+
+std::string FormatMapTable(const std::vector<MapRow>& rows, TableFormat format, std::optional<double> MapRow::*present,
+                           const std::vector<MapColumn>& columns) {
+  std::string out;
+  const bool md = format == TableFormat::kMarkdown, csv = format == TableFormat::kCsv;
+  if (csv) {
+    out = "sequence,mode,runs";
+    for (const MapColumn& c : columns) out += std::string(",") + c.title;
+    out += "\n";
+  } else if (md) {
+    out = "| Sequence | Mode |";
+    for (const MapColumn& c : columns) out += std::string(" ") + c.title + " |";
+    out += "\n|---|---|";
+    for (size_t i = 0; i < columns.size(); ++i) out += "---:|";
+    out += "\n";
+  } else {
+    out = "\\begin{tabular}{ll" + std::string(columns.size(), 'r') + "}\n\\toprule\nSequence & Mode";
+    for (const MapColumn& c : columns) out += std::string(" & ") + c.title;
+    out += " \\\\\n\\midrule\n";
+  }
+  for (const MapCell& c : GroupMapRows(rows)) {
+    const auto mapped = CellMean(c, present);
+    if (!mapped || *mapped <= 0) continue;  // the mode maps no walls (rooms)
+    out += csv ? c.sequence + "," + c.mode + "," + std::to_string(c.runs.size()) : md ? "| " + c.sequence + " | " + c.mode + " |" : c.sequence + " & " + c.mode;
+    for (const MapColumn& col : columns) {
+      const auto v = CellMean(c, col.field);
+      char buf[48] = "–";
+      if (v) std::snprintf(buf, sizeof(buf), "%.*f", col.digits < 0 ? (c.runs.size() > 1 ? 1 : 0) : col.digits, *v * col.scale);
+      const std::string cell = v || !csv ? buf : "";
+      out += csv ? "," + cell : md ? " " + cell + " |" : " & " + cell;
+    }
+    out += csv || md ? "\n" : " \\\\\n";
+  }
+  if (format == TableFormat::kLatex) out += "\\bottomrule\n\\end{tabular}\n";
+  return out;
+}
+
 }  // namespace
 
+MapRow ReadMapRow(const std::string& path_in) {
+  const std::string path = MetricsPath(path_in);
+  MapRow r;
+  r.source = path;
+  try {
+    const auto j = nlohmann::json::parse(ReadFile(path));
+    r.sequence = j.at("sequence").get<std::string>();
+    r.mode = j.at("mode").get<std::string>();
+    r.walls_mapped = JsonNumber(j, {"walls", "map"});
+    r.wall_matched = JsonNumber(j, {"walls", "truth", "matched"});
+    r.wall_truth = JsonNumber(j, {"walls", "truth", "reference_walls"});
+    r.wall_precision = JsonNumber(j, {"walls", "truth", "precision"});
+    r.wall_recall = JsonNumber(j, {"walls", "truth", "recall"});
+    r.wall_angle_deg = JsonNumber(j, {"walls", "truth", "median_angle_deg"});
+    r.wall_offset_m = JsonNumber(j, {"walls", "truth", "median_offset_m"});
+    r.lidar_matched = JsonNumber(j, {"walls", "lidar", "matched"});
+    r.lidar_walls = JsonNumber(j, {"walls", "lidar", "reference_walls"});
+    r.lidar_angle_deg = JsonNumber(j, {"walls", "lidar", "median_angle_deg"});
+    r.lidar_offset_m = JsonNumber(j, {"walls", "lidar", "median_offset_m"});
+    r.lidar_rms_m = JsonNumber(j, {"walls", "lidar", "median_rms_m"});
+    r.rooms_mapped = JsonNumber(j, {"rooms", "map"});
+    r.room_matched = JsonNumber(j, {"rooms", "truth", "matched"});
+    r.room_truth = JsonNumber(j, {"rooms", "truth", "reference_rooms"});
+    r.room_precision = JsonNumber(j, {"rooms", "truth", "precision"});
+    r.room_recall = JsonNumber(j, {"rooms", "truth", "recall"});
+    r.room_centre_m = JsonNumber(j, {"rooms", "truth", "median_centre_m"});
+    r.room_lidar_centre_m = JsonNumber(j, {"rooms", "lidar", "median_centre_m"});
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, std::string("not a metrics.json of mhslam eval: ") + e.what());
+  }
+  return r;
+}
+
+std::string FormatWallTable(const std::vector<MapRow>& rows, TableFormat format) {
+  return FormatMapTable(rows, format, &MapRow::walls_mapped,
+                        {{"walls", &MapRow::walls_mapped, 1, -1},
+                         {"matched", &MapRow::wall_matched, 1, -1},
+                         {"true walls", &MapRow::wall_truth, 1, -1},
+                         {"precision", &MapRow::wall_precision, 1, 2},
+                         {"recall", &MapRow::wall_recall, 1, 2},
+                         {"median angle (deg)", &MapRow::wall_angle_deg, 1, 2},
+                         {"median offset (cm)", &MapRow::wall_offset_m, 100, 1},
+                         {"LiDAR matched", &MapRow::lidar_matched, 1, -1},
+                         {"LiDAR median angle (deg)", &MapRow::lidar_angle_deg, 1, 2},
+                         {"LiDAR median offset (cm)", &MapRow::lidar_offset_m, 100, 1},
+                         {"LiDAR median RMS (cm)", &MapRow::lidar_rms_m, 100, 1}});
+}
+
+std::string FormatRoomTable(const std::vector<MapRow>& rows, TableFormat format) {
+  return FormatMapTable(rows, format, &MapRow::rooms_mapped,
+                        {{"rooms", &MapRow::rooms_mapped, 1, -1},
+                         {"matched", &MapRow::room_matched, 1, -1},
+                         {"true rooms", &MapRow::room_truth, 1, -1},
+                         {"precision", &MapRow::room_precision, 1, 2},
+                         {"recall", &MapRow::room_recall, 1, 2},
+                         {"median centre (cm)", &MapRow::room_centre_m, 100, 1},
+                         {"LiDAR median centre (cm)", &MapRow::room_lidar_centre_m, 100, 1}});
+}
+
 RunRow ReadRunRow(const std::string& path_in) {
-  std::string path = path_in;
-  if (std::filesystem::is_directory(path)) path = (std::filesystem::path(path) / "metrics.json").string();
+  const std::string path = MetricsPath(path_in);
   RunRow r;
   r.source = path;
   try {

@@ -25,4 +25,20 @@ std::optional<TableFormat> ParseTableFormat(const std::string& name);  // md | c
 // Modes in the order baseline, semantic, then the others alphabetically.
 std::string FormatAteTable(const std::vector<RunRow>& rows, TableFormat format);
 
+// The map's figures of one run (metrics.json: walls and rooms against gt_map.yaml and
+// against the LiDAR reference); absent where the run could not measure them.
+struct MapRow {
+  std::string sequence, mode, source;
+  std::optional<double> walls_mapped, wall_matched, wall_truth, wall_precision, wall_recall, wall_angle_deg,
+      wall_offset_m, lidar_matched, lidar_walls, lidar_angle_deg, lidar_offset_m, lidar_rms_m;
+  std::optional<double> rooms_mapped, room_matched, room_truth, room_precision, room_recall, room_centre_m,
+      room_lidar_centre_m;
+};
+MapRow ReadMapRow(const std::string& path);  // metrics.json or a run folder; InputError names the file
+
+// One row per (sequence, mode) that mapped walls (rooms): counts, precision, recall,
+// median errors; several runs of one (sequence, mode) are averaged.
+std::string FormatWallTable(const std::vector<MapRow>& rows, TableFormat format);
+std::string FormatRoomTable(const std::vector<MapRow>& rows, TableFormat format);
+
 }  // namespace mhslam::eval

@@ -379,49 +379,13 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   ablation += "\n";
   WriteFileAtomic(out("ablation.md"), ablation);
 
-  // Walls and rooms.
-  std::string walls =
-      "| Scene | Variant | walls mapped | matched / true | precision | recall | median angle (deg) | median offset (cm) | "
-      "LiDAR: median angle (deg) | median offset (cm) | median RMS (cm) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
-  std::string rooms =
-      "| Scene | Variant | rooms mapped | matched / true | precision | recall | median centre (cm) | LiDAR: median centre (cm) |\n"
-      "|---|---|---:|---:|---:|---:|---:|---:|\n";
-  // A row of figures: {figure, scale, digits}; counts get a decimal when they are means over seeds.
-  struct Column {
-    const char* figure;
-    double scale;
-    int digits;
-    const char* after;  // the separator after the cell
-  };
-  auto row = [&](const std::string& scene, const std::string& v, size_t seeds, const std::vector<Column>& columns) {
-    std::string r = "| " + scene + " | " + v + " | ";
-    for (const Column& c : columns) {
-      r += Cell(value(scene, v, c.figure), c.scale, c.digits < 0 ? (seeds > 1 ? 1 : 0) : c.digits) + c.after;
-    }
-    return r + "\n";
-  };
-  for (const std::string& scene : scenes) {
-    for (const std::string& v : variants) {
-      const auto* rs = runs_of(scene, v);
-      if (!rs || rs->empty()) continue;
-      const Value mapped = value(scene, v, "walls_mapped");
-      if (mapped.mean && *mapped.mean > 0) {
-        walls += row(scene, v, rs->size(),
-                     {{"walls_mapped", 1, -1, " | "}, {"wall_matched", 1, -1, " / "}, {"wall_truth", 1, 0, " | "},
-                      {"wall_precision_min", 1, 2, " | "}, {"wall_recall_min", 1, 2, " | "},
-                      {"wall_angle_median_deg", 1, 2, " | "}, {"wall_offset_median_m", 100, 1, " | "},
-                      {"wall_lidar_angle_median_deg", 1, 2, " | "}, {"wall_lidar_offset_median_m", 100, 1, " | "},
-                      {"wall_lidar_rms_median_m", 100, 1, " |"}});
-      }
-      const Value rmapped = value(scene, v, "rooms_mapped");
-      if (rmapped.mean && *rmapped.mean > 0) {
-        rooms += row(scene, v, rs->size(),
-                     {{"rooms_mapped", 1, -1, " | "}, {"room_matched", 1, -1, " / "}, {"room_truth", 1, 0, " | "},
-                      {"room_precision_min", 1, 2, " | "}, {"room_recall_min", 1, 2, " | "},
-                      {"room_centre_median_m", 100, 1, " | "}, {"room_lidar_centre_median_m", 100, 1, " |"}});
-      }
-    }
+  // Walls and rooms (as `mhslam eval table --kind walls|rooms`).
+  std::vector<eval::MapRow> map_rows;
+  for (const RunRecord& r : runs) {
+    if (r.metrics) map_rows.push_back(eval::ReadMapRow((fs::path(r.run_dir) / "metrics.json").string()));
   }
+  const std::string walls = eval::FormatWallTable(map_rows, eval::TableFormat::kMarkdown);
+  const std::string rooms = eval::FormatRoomTable(map_rows, eval::TableFormat::kMarkdown);
   WriteFileAtomic(out("walls.md"), walls);
   WriteFileAtomic(out("rooms.md"), rooms);
 

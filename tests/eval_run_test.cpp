@@ -209,6 +209,30 @@ TEST_F(EvalRun, TableTwoBoldsTheLowerRmsePerSequence) {
   EXPECT_NE(seeds.find(" ± "), std::string::npos) << seeds;
 }
 
+// The wall and room tables: the exact run's one turned (2 deg) and one shifted (5 cm)
+// wall give median 1 deg and 2.5 cm; a baseline run (no walls) has no row.
+TEST_F(EvalRun, WallAndRoomTablesShowTheKnownErrors) {
+  const std::string sem = MakeRun("walls_sem", "semantic", 1.0), base = MakeRun("walls_base", "baseline", 1.0);
+  const RunMetrics m = EvaluateRun(*seq_, sem);
+  WriteFileAtomic(sem + "/metrics.json", FormatRunMetricsJson(m));
+  RunMetrics b = EvaluateRun(*seq_, base);
+  b.map_walls = 0, b.walls_truth.reset(), b.walls_lidar.reset(), b.map_rooms = 0, b.rooms_truth.reset(), b.rooms_lidar.reset();
+  WriteFileAtomic(base + "/metrics.json", FormatRunMetricsJson(b));
+  const std::vector<MapRow> rows = {ReadMapRow(base), ReadMapRow(sem)};
+  const std::string walls = FormatWallTable(rows, TableFormat::kMarkdown);
+  EXPECT_NE(walls.find("| corridor_small_eval_30 | semantic | 2 | 2 |"), std::string::npos) << walls;
+  EXPECT_NE(walls.find("| 1.00 | 2.5 |"), std::string::npos) << walls;
+  EXPECT_EQ(walls.find("baseline"), std::string::npos) << walls;
+  const std::string rooms = FormatRoomTable(rows, TableFormat::kCsv);
+  EXPECT_NE(rooms.find("corridor_small_eval_30,semantic,1,1,1,"), std::string::npos) << rooms;
+  // the room is 4 cm off the centre line across the corridor
+  EXPECT_NE(rooms.find(",4.0,"), std::string::npos) << rooms;
+  EXPECT_NE(FormatWallTable(rows, TableFormat::kLatex).find("\\end{tabular}"), std::string::npos);
+  std::string out, err;
+  ASSERT_EQ(testing::RunCli("eval table --kind walls " + sem + " " + base, &out, &err), 0) << err;
+  EXPECT_EQ(out, walls);
+}
+
 TEST_F(EvalRun, BadRoomsInTheMapAreNamed) {
   const std::string path = tmp_.File("bad_map.yaml");
   WriteFileAtomic(path, "version: 1\nrooms:\n  - {id: 1, kind: triangle, centre: [0, 0, 0], sides: [[0], [1]]}\n");
