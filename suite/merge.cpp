@@ -208,6 +208,21 @@ std::string FormatFigure(const std::string& figure, double v) {
   return Fixed(v, 3);
 }
 
+// The verdict and its line.
+void Judge(GateResult* r) {
+  const GateFigure* f = FindGateFigure(r->figure);
+  const std::string what = r->scene + " " + r->variant + " " + r->figure;
+  if (!r->value.mean) {
+    r->passed = false;
+    r->text = what + ": not measured (" + r->value.absent + ")";
+    return;
+  }
+  r->passed = f->lower_is_better ? *r->value.mean <= r->bound : *r->value.mean >= r->bound;
+  r->text = what + " = " + FormatFigure(r->figure, *r->value.mean) +
+            (r->passed ? (f->lower_is_better ? " <= " : " >= ") : (f->lower_is_better ? " > " : " < ")) +
+            FormatFigure(r->figure, r->bound) + (r->passed ? "" : " (bound crossed)");
+}
+
 }  // namespace
 
 MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string& out_dir, const Profile* profile_in,
@@ -314,19 +329,44 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
         GateResult r;
         r.scene = scene, r.variant = variant, r.figure = g.figure, r.bound = g.bound;
         r.value = value(scene, variant, g.figure);
-        const GateFigure* f = FindGateFigure(g.figure);
-        if (r.value.mean) {
-          r.passed = f->lower_is_better ? *r.value.mean <= g.bound : *r.value.mean >= g.bound;
-          r.text = scene + " " + variant + " " + g.figure + " = " + FormatFigure(g.figure, *r.value.mean) +
-                   (r.passed ? (f->lower_is_better ? " <= " : " >= ") : (f->lower_is_better ? " > " : " < ")) +
-                   FormatFigure(g.figure, g.bound) + (r.passed ? "" : " (bound crossed)");
-        } else {
-          r.passed = false;
-          r.text = scene + " " + variant + " " + g.figure + ": not measured (" + r.value.absent + ")";
-        }
+        Judge(&r);
         if (!r.passed) outcome.gate_failures.push_back(r.text);
         gates.push_back(r);
       }
+    }
+  }
+
+  // Overall gates: the mean of a figure over every scene the variant ran on.
+  for (const Variant& var : profile.variants) {
+    auto it = profile.overall_gates.find(var.name);
+    if (it == profile.overall_gates.end()) continue;
+    std::vector<std::string> ran;
+    for (const std::string& scene : scenes) {
+      if (runs_of(scene, var.name)) ran.push_back(scene);
+    }
+    if (ran.empty()) continue;
+    auto mean_of = [&](const std::string& variant, const std::string& figure) {
+      double sum = 0.0;
+      for (const std::string& scene : ran) {
+        const Value x = value(scene, variant, figure);
+        if (!x.mean) return Value{std::nullopt, std::nullopt, scene + " " + variant + ": " + x.absent};
+        sum += *x.mean;
+      }
+      return Value{sum / static_cast<double>(ran.size()), 0.0, ""};
+    };
+    for (const Gate& g : it->second) {
+      GateResult r;
+      r.scene = "mean of " + std::to_string(ran.size()) + " scenes";
+      r.variant = var.name, r.figure = g.figure, r.bound = g.bound;
+      if (g.figure == "vs_baseline") {
+        const Value mine = mean_of(var.name, "ate_rmse_m"), base = mean_of("baseline", "ate_rmse_m");
+        r.value = !mine.mean ? mine : !base.mean ? base : Value{*mine.mean / *base.mean - 1.0, 0.0, ""};
+      } else {
+        r.value = mean_of(var.name, g.figure);
+      }
+      Judge(&r);
+      if (!r.passed) outcome.gate_failures.push_back(r.text);
+      gates.push_back(r);
     }
   }
 

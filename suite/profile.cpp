@@ -82,6 +82,31 @@ void CheckVariantNames(YamlMap& n, const std::string& key, const std::vector<std
   }
 }
 
+// gates: {variant: {figure: bound, ...}, ...}
+std::map<std::string, std::vector<Gate>> ReadGates(YamlMap& gates, const std::vector<std::string>& variants,
+                                                   const Profile& p, const std::string& not_a_variant) {
+  std::map<std::string, std::vector<Gate>> out;
+  for (const std::string& variant : gates.Keys()) {
+    YamlMap g = gates.Child(variant);
+    if (std::find(variants.begin(), variants.end(), variant) == variants.end()) {
+      gates.Fail(gates.Raw(variant), variant, not_a_variant);
+    }
+    for (const std::string& figure : g.Keys()) {
+      const GateFigure* f = FindGateFigure(figure);
+      if (!f) {
+        std::vector<std::string> names;
+        for (const GateFigure& gf : GateFigures()) names.push_back(gf.name);
+        g.Fail(g.Raw(figure), figure, "not a gate figure (did you mean '" + NearestOf(figure, names) + "'?)");
+      }
+      if (figure == "vs_baseline" && !p.FindVariant("baseline")) g.Fail(g.Raw(figure), figure, "needs a variant named baseline");
+      out[variant].push_back({figure, g.Required<double>(figure)});
+    }
+    g.Done();
+  }
+  gates.Done();
+  return out;
+}
+
 }  // namespace
 
 Profile ParseProfile(const std::string& text, const std::string& path) {
@@ -152,31 +177,16 @@ Profile ParseProfile(const std::string& text, const std::string& path) {
     }
     if (s.Has("gates")) {
       YamlMap gates = s.Child("gates");
-      for (const std::string& variant : gates.Keys()) {
-        YamlMap g = gates.Child(variant);
-        if (std::find(scene.variants.begin(), scene.variants.end(), variant) == scene.variants.end()) {
-          gates.Fail(gates.Raw(variant), variant, "not a variant run on this scene");
-        }
-        for (const std::string& figure : g.Keys()) {
-          const GateFigure* f = FindGateFigure(figure);
-          if (!f) {
-            std::vector<std::string> names;
-            for (const GateFigure& gf : GateFigures()) names.push_back(gf.name);
-            g.Fail(g.Raw(figure), figure, "not a gate figure (did you mean '" + NearestOf(figure, names) + "'?)");
-          }
-          if (figure == "vs_baseline" && !p.FindVariant("baseline")) {
-            g.Fail(g.Raw(figure), figure, "needs a variant named baseline");
-          }
-          scene.gates[variant].push_back({figure, g.Required<double>(figure)});
-        }
-        g.Done();
-      }
-      gates.Done();
+      scene.gates = ReadGates(gates, scene.variants, p, "not a variant run on this scene");
     }
     s.Done();
     p.scenes.push_back(scene);
   }
   if (p.scenes.empty()) top.Fail(top.Raw("scenes"), "scenes", "expected at least one scene");
+  if (top.Has("overall_gates")) {
+    YamlMap gates = top.Child("overall_gates");
+    p.overall_gates = ReadGates(gates, VariantNames(p), p, "not a variant of the profile");
+  }
   top.Done();
   return p;
 }

@@ -24,6 +24,8 @@
 //       gates:                    # per variant: figure: bound (see GateFigures())
 //         baseline: {ate_rmse_m: 0.5, tracked_min: 0.9}
 //         semantic: {vs_baseline: 0.02}
+//   overall_gates:                # over every scene the variant ran on: the mean of each
+//     semantic: {vs_baseline: 0}  #   figure; vs_baseline: the mean RMSE over the baseline's
 #pragma once
 
 #include <map>
@@ -69,6 +71,9 @@ struct Profile {
   int spp = 1;
   std::vector<Variant> variants;
   std::vector<SuiteScene> scenes;
+  // Bounds on the mean of a figure over the scenes a variant ran on (vs_baseline: the
+  // variant's mean RMSE over the baseline's mean RMSE on the same scenes, minus 1).
+  std::map<std::string, std::vector<Gate>> overall_gates;
 
   const Variant* FindVariant(const std::string& name) const;
   const SuiteScene* FindScene(const std::string& name) const;

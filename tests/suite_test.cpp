@@ -49,7 +49,9 @@ std::string TwoSceneProfile() {
          "    scene: " + SceneFile("corridor_small") + "\n"
          "    variants: [baseline, semantic, walls]\n"
          "    gates:\n"
-         "      semantic: {vs_baseline: 0.02, room_recall_min: 1.0}\n";
+         "      semantic: {vs_baseline: 0.02, room_recall_min: 1.0}\n"
+         "overall_gates:\n"
+         "  semantic: {vs_baseline: -0.05}\n";
 }
 
 TEST(SuiteProfile, ParsesScenesVariantsAndGates) {
@@ -103,6 +105,7 @@ TEST(SuiteProfile, BadProfilesNameTheLineAndKey) {
   ExpectProfileError("profile: t\nvariants:\n  baseline: {run: [--mode, baseline, -o, x]}\nscenes: []\n",
                      "'-o' is the suite's to set", 3);
   ExpectProfileError("profile: t\nvariants:\n  baseline: {run: [--mode, baseline]}\nscenes: [\n", "not valid YAML", 5);
+  ExpectProfileError(head + scene + "overall_gates: {semantic: {vs_baseline: 0}}\n", "overall_gates.semantic: not a variant of the profile", 7);
 }
 
 TEST(SuiteJobs, ListsEveryVariantOfEverySeedAndFilters) {
@@ -194,10 +197,12 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   EXPECT_EQ(outcome.runs, 7u);
   EXPECT_EQ(outcome.failed, 0u);
   EXPECT_FALSE(outcome.Passed());
-  ASSERT_EQ(outcome.gate_failures.size(), 3u) << ::testing::PrintToString(outcome.gate_failures);
+  ASSERT_EQ(outcome.gate_failures.size(), 4u) << ::testing::PrintToString(outcome.gate_failures);
   EXPECT_THAT(outcome.gate_failures[0], HasSubstr("wall semantic wall_angle_median_deg = 1.05 deg > 1.00 deg"));
   EXPECT_THAT(outcome.gate_failures[1], HasSubstr("corridor semantic vs_baseline = +5.0 % > +2.0 %"));
   EXPECT_THAT(outcome.gate_failures[2], HasSubstr("corridor semantic room_recall_min = 50.0 % < 100.0 %"));
+  // over both scenes: mean RMSE 0.155 against the baseline's 0.16, -3.1 %, not the -5 % asked
+  EXPECT_THAT(outcome.gate_failures[3], HasSubstr("mean of 2 scenes semantic vs_baseline = -3.1 % > -5.0 %"));
 
   const Json summary = Json::parse(ReadFile(tmp.File("out/summary.json")));
   EXPECT_FALSE(summary["passed"].get<bool>());
@@ -215,7 +220,7 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   EXPECT_THAT(ate, HasSubstr("| wall | 0.120 ± 0.028 | 0.060 | **0.100 ± 0.014** | 0.050 |"));
   EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % | 0.190 | -5.0 % |"));
   EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
-  EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 3 of 6 failed."));
+  EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 4 of 7 failed."));
 }
 
 TEST(SuiteMerge, FailedAndMissingRunsFailTheirGatesAndPiecesMergeAcrossFolders) {
@@ -233,8 +238,9 @@ TEST(SuiteMerge, FailedAndMissingRunsFailTheirGatesAndPiecesMergeAcrossFolders) 
   MergeOutcome outcome = MergeSuite({tmp.File("a")}, tmp.File("out"), nullptr, mo);  // the profile of suite.json
   EXPECT_EQ(outcome.missing, 1u);
   EXPECT_FALSE(outcome.Passed());
-  ASSERT_EQ(outcome.gate_failures.size(), 2u);
+  ASSERT_EQ(outcome.gate_failures.size(), 3u);
   EXPECT_THAT(outcome.gate_failures[0], HasSubstr("wall semantic vs_baseline: not measured (no run)"));
+  EXPECT_THAT(outcome.gate_failures[2], HasSubstr("mean of 1 scenes semantic vs_baseline: not measured (wall semantic: no run)"));
 
   // The semantic run from another machine, failed: its gates fail, naming why.
   WriteFakeRun(tmp.File("b"), Fake("wall", "semantic", 1, 0, 0, std::nullopt, std::nullopt, true));

@@ -17,6 +17,10 @@ variants:
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
 default_variants: [baseline, semantic]
+# The mean RMSE of the semantic runs over the baseline's, all scenes: +5.5 % at the
+# commit that set it (seq04 and seq06 weigh most).
+overall_gates:
+  semantic: {vs_baseline: 0.12}
 scenes:
   # Figures at the commit that set these bounds (SE(3) ATE RMSE, tracked share, semantic
   # against the baseline) in the comment above each scene.

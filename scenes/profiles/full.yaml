@@ -18,6 +18,8 @@ variants:
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
 default_variants: [baseline, semantic, walls, rooms_eqs]
+overall_gates:                   # lower on the mean of the six (issue 6)
+  semantic: {vs_baseline: 0.0}
 scenes:
   - name: seq01
     gates:
