@@ -14,6 +14,7 @@ option(MHSLAM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MHSLAM_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(MHSLAM_WERROR "Treat warnings as errors" OFF)
 option(MHSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MHSLAM_FUZZ "Build the libFuzzer targets (clang; implies the sanitizers; scripts/fuzz.sh)" OFF)
 
 # Data that no one on this project made (evo/TUM trajectories, real bags, scans),
 # read in place, never copied into the repository.
@@ -27,6 +28,13 @@ target_compile_options(mhslam_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
 >
   $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${MHSLAM_WERROR}>>:-Werror>)
+if(MHSLAM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MHSLAM_FUZZ needs clang (CXX=clang++); scripts/fuzz.sh sets it")
+  endif()
+  set(MHSLAM_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 if(MHSLAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -66,6 +74,7 @@ add_subdirectory(slam)
 add_subdirectory(suite)
 add_subdirectory(apps)
 
+add_subdirectory(fuzz)
 if(MHSLAM_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -110,7 +110,9 @@ void CameraCalibration::Check(const std::string& source) const {
   }
 }
 
-CameraCalibration ParseCalibration(const std::string& text, const std::string& name) {
+namespace {
+
+CameraCalibration ParseCalibrationOrThrow(const std::string& text, const std::string& name) {
   cv::FileStorage fs;
   try {
     // OpenCV needs the YAML directive to tell YAML from XML/JSON in memory.
@@ -179,6 +181,22 @@ CameraCalibration ParseCalibration(const std::string& text, const std::string& n
   if (!rs.empty() && !rs.isNone()) calib.rolling_shutter_line_s = ReadReal(rs, "rolling_shutter_line_s", name);
   calib.Check(name);
   return calib;
+}
+
+}  // namespace
+
+CameraCalibration ParseCalibration(const std::string& text, const std::string& name) {
+  // OpenCV's parser lets more than cv::Exception out on some malformed files (a
+  // std::length_error was found by fuzzing): all of it is bad input.
+  try {
+    return ParseCalibrationOrThrow(text, name);
+  } catch (const InputError&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw InputError(name, 0, "not a valid OpenCV FileStorage YAML file: " + e.err);
+  } catch (const std::exception& e) {
+    throw InputError(name, 0, std::string("not a valid OpenCV FileStorage YAML file (") + e.what() + ")");
+  }
 }
 
 CameraCalibration ReadCalibration(const std::string& path) { return ParseCalibration(ReadFile(path), path); }

@@ -1,7 +1,10 @@
 // The one slam file that includes the ROS headers.
 #include "slam/bag_source.h"
 
+#include <cstring>
+#include <fstream>
 #include <map>
+#include <optional>
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -60,10 +63,99 @@ cv::Mat GreyFromImage(const sensor_msgs::Image& m, std::string* why) {
   return grey;
 }
 
+// The record structure of a ROS bag v2.0, walked before rosbag_storage opens it: every
+// top-level record (op, header, data) must fit in the file, and the sizes rosbag will
+// allocate from (a chunk's uncompressed size, a header's length) must be sane — else
+// rosbag allocates what a corrupt length says (fuzzing found a 4 GB header length that
+// exhausted memory inside the library). Bags of other versions are left to rosbag.
+void CheckBagRecords(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "cannot open the bag");
+  in.seekg(0, std::ios::end);
+  const uint64_t size = static_cast<uint64_t>(in.tellg());
+  in.seekg(0);
+  char magic[13] = {0};
+  in.read(magic, 13);
+  if (!in || std::string(magic, 13) != "#ROSBAG V2.0\n") return;
+  auto u32 = [&](uint64_t at, const char* what) {
+    uint32_t v = 0;
+    if (!in.read(reinterpret_cast<char*>(&v), 4)) {
+      throw InputError(path, 0, std::string("cut short in a record's ") + what + " at byte " + std::to_string(at) +
+                                    " (a bag written to the end has its index there)");
+    }
+    return v;
+  };
+  constexpr uint32_t kMaxHeader = 16u << 20;         // bytes; real headers are a few KB
+  constexpr uint64_t kMaxChunk = uint64_t{1} << 30;  // uncompressed chunk bytes
+  uint64_t pos = 13;
+  size_t records = 0;
+  while (pos < size) {
+    const uint32_t header_len = u32(pos, "header length");
+    if (header_len > kMaxHeader || pos + 4 + header_len + 4 > size) {
+      throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) + " claims a " +
+                                    std::to_string(header_len) + "-byte header, the file has " +
+                                    std::to_string(size - pos) + " bytes left: corrupt or cut short");
+    }
+    std::string header(header_len, '\0');
+    in.read(header.data(), header_len);
+    // fields: uint32 length, then name=value
+    int op = -1;
+    std::string compression;
+    std::optional<uint64_t> chunk_size, index_pos;
+    for (size_t f = 0; f + 4 <= header.size();) {
+      uint32_t len = 0;
+      std::memcpy(&len, header.data() + f, 4);
+      if (len > header.size() - f - 4) {
+        throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) +
+                                      ": a header field runs past its header: corrupt");
+      }
+      const std::string field = header.substr(f + 4, len);
+      const size_t eq = field.find('=');
+      if (eq != std::string::npos) {
+        const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
+        if (name == "op" && value.size() == 1) op = static_cast<unsigned char>(value[0]);
+        if (name == "compression") compression = value;
+        if (name == "size" && value.size() == 4) {
+          uint32_t v;
+          std::memcpy(&v, value.data(), 4);
+          chunk_size = v;
+        }
+        if (name == "index_pos" && value.size() == 8) {
+          uint64_t v;
+          std::memcpy(&v, value.data(), 8);
+          index_pos = v;
+        }
+      }
+      f += 4 + len;
+    }
+    const uint64_t data_at = pos + 4 + header_len;
+    const uint32_t data_len = u32(data_at, "data length");
+    if (data_at + 4 + data_len > size) {
+      throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) + " claims " +
+                                    std::to_string(data_len) + " bytes of data, the file has " +
+                                    std::to_string(size - data_at - 4) + " left: corrupt or cut short");
+    }
+    if (op == 0x03 && index_pos && *index_pos > size) {
+      throw InputError(path, 0, "the bag header puts its index at byte " + std::to_string(*index_pos) +
+                                    ", past the end of the " + std::to_string(size) + "-byte file: cut short or corrupt");
+    }
+    if (op == 0x05 && chunk_size &&
+        (*chunk_size > kMaxChunk || (compression == "none" && *chunk_size != data_len))) {
+      throw InputError(path, 0, "chunk at byte " + std::to_string(pos) + " claims " + std::to_string(*chunk_size) +
+                                    " bytes uncompressed (" + (compression.empty() ? "?" : compression) + ", " +
+                                    std::to_string(data_len) + " stored): corrupt");
+    }
+    pos = data_at + 4 + data_len;
+    in.seekg(static_cast<std::streamoff>(pos));
+    ++records;
+  }
+}
+
 }  // namespace
 
 BagInfo ReadBagInfo(const std::string& path) {
   BagInfo info;
+  CheckBagRecords(path);
   try {
     rosbag::Bag bag(path, rosbag::bagmode::Read);
     rosbag::View view(bag);
@@ -96,6 +188,7 @@ BagInfo ReadBagInfo(const std::string& path) {
 }
 
 BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topic) {
+  CheckBagRecords(path);
   try {
     rosbag::Bag bag(path, rosbag::bagmode::Read);
     rosbag::View view(bag, rosbag::TopicQuery(topic));
@@ -113,6 +206,7 @@ BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topi
 Trajectory ReadBagPoses(const std::string& path, const std::string& topic) {
   Trajectory traj;
   size_t messages = 0;
+  CheckBagRecords(path);
   try {
     rosbag::Bag bag(path, rosbag::bagmode::Read);
     rosbag::View view(bag, rosbag::TopicQuery(topic));
@@ -160,6 +254,7 @@ struct BagImageSource::Impl {
 BagImageSource::BagImageSource(const std::string& path, const std::string& topic) : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
   impl_->topic = topic;
+  CheckBagRecords(path);
   try {
     impl_->bag.open(path, rosbag::bagmode::Read);
     impl_->view = std::make_unique<rosbag::View>(impl_->bag, rosbag::TopicQuery(topic));

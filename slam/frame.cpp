@@ -19,8 +19,10 @@ FeatureGrid::FeatureGrid(const std::vector<Eigen::Vector2d>& points, int width, 
     : cell_(cell_px), cols_((width + cell_px - 1) / cell_px), rows_((height + cell_px - 1) / cell_px) {
   cells_.resize(static_cast<size_t>(cols_ * rows_));
   for (size_t i = 0; i < points.size(); ++i) {
-    const int cx = std::clamp(static_cast<int>(points[i].x() / cell_), 0, cols_ - 1);
-    const int cy = std::clamp(static_cast<int>(points[i].y() / cell_), 0, rows_ - 1);
+    // clamped as doubles: a point far outside the image (or NaN) must not overflow the cast
+    const double gx = points[i].x() / cell_, gy = points[i].y() / cell_;
+    const int cx = gx >= 0.0 ? static_cast<int>(std::min(gx, cols_ - 1.0)) : 0;
+    const int cy = gy >= 0.0 ? static_cast<int>(std::min(gy, rows_ - 1.0)) : 0;
     cells_[static_cast<size_t>(cy * cols_ + cx)].push_back(static_cast<int>(i));
   }
 }

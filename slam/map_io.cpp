@@ -238,6 +238,11 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
     kf.point_of.resize(n);
     for (size_t i = 0; i < n; ++i) {
       f.points.push_back(r.Vec2("keypoint"));
+      // undistorted, a keypoint may lie a little outside the image, never far (fuzzing
+      // found 5e154 here, which the feature grid cannot hold)
+      if (!(std::abs(f.points.back().x()) < 4.0 * w && std::abs(f.points.back().y()) < 4.0 * h)) {
+        r.Fail("a keypoint far outside the " + std::to_string(w) + "x" + std::to_string(h) + " image");
+      }
       f.octave.push_back(r.Get<int32_t>("keypoint octave"));
       if (f.octave.back() < 0 || f.octave.back() > 31) r.Fail("a keypoint octave outside 0..31");
       f.angle.push_back(r.Get<float>("keypoint angle"));

@@ -75,3 +75,6 @@ add_dependencies(suite_test mhslam)
 
 mhslam_test(map_view_test mhslam_eval opencv_imgcodecs)
 add_dependencies(map_view_test mhslam)
+
+# The fuzzers' regression inputs (tests/fuzz_regressions/, scripts/fuzz.sh).
+mhslam_test(fuzz_regression_test mhslam_fuzz_targets)

@@ -1,9 +1,11 @@
 // Bags in: a real recording (one JPEG frame, CameraInfo; ../shared/testdata/README.md)
 // and a rendered one, through the same path `mhslam run` will use.
+#include <cstring>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "slam/bag_source.h"
 #include "slam/marker_detector.h"
@@ -80,6 +82,26 @@ TEST(Bag, RenderedBagGivesTheFolderFrames) {
   EXPECT_THROW(ReadBagPoses(out + "/sequence.bag", "/camera/color/image_raw"), InputError);
   EXPECT_THROW(BagImageSource(out + "/sequence.bag", "/no/such/topic"), InputError);
   EXPECT_THROW(ReadBagInfo(tmp.Write("bad.bag", "not a bag")), InputError);
+  // Cut short, or a record length that claims more than the file holds: a named error
+  // before rosbag_storage allocates what the length says.
+  const std::string bytes = ReadFile(out + "/sequence.bag");
+  for (const size_t keep : {bytes.size() / 2, bytes.size() - 3, size_t{20}}) {
+    try {
+      ReadBagInfo(tmp.Write("cut.bag", bytes.substr(0, keep)));
+      ADD_FAILURE() << "no error for a bag cut to " << keep << " bytes";
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), ::testing::AnyOf(::testing::HasSubstr("cut short"), ::testing::HasSubstr("corrupt"))) << e.what();
+    }
+  }
+  std::string huge = bytes;
+  const uint32_t length = 0xfffffff0u;  // the first record's header length
+  std::memcpy(huge.data() + 13, &length, 4);
+  try {
+    BagImageSource(tmp.Write("huge.bag", huge), "/camera/color/image_raw");
+    ADD_FAILURE() << "no error for a 4 GB header length";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("record 0 at byte 13 claims a 4294967280-byte header"));
+  }
 }
 
 }  // namespace

@@ -1,0 +1,4 @@
+profile: t
+variants: &v
+  baseline: {run: *v}
+scenes: []
