@@ -4,9 +4,11 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/yaml_reader.h"
 
 namespace mhslam {
 namespace {
@@ -17,60 +19,80 @@ std::string Num(double v) {
   return s;
 }
 
-cv::FileNode Required(const cv::FileStorage& fs, const char* key, const char* expected,
-                      const std::string& name) {
-  cv::FileNode node = fs[key];
-  if (node.empty() || node.isNone()) {
+// camera.yaml is read with yaml-cpp, not cv::FileStorage: OpenCV 4.6's parser hangs
+// on some malformed files and lets std::length_error out on others (both found by
+// fuzzing), and a reader of other people's files must do neither. The format is
+// FileStorage's YAML all the same: "%YAML:1.0", scalars, !!opencv-matrix maps.
+YAML::Node Required(const YAML::Node& root, const char* key, const char* expected, const std::string& name) {
+  const YAML::Node node = root[key];
+  if (!node || node.IsNull()) {
     throw InputError(name, 0, std::string("missing key '") + key + "' (expected " + expected + ")");
   }
   return node;
 }
 
-int ReadInt(const cv::FileStorage& fs, const char* key, const std::string& name) {
-  const cv::FileNode node = Required(fs, key, "an integer", name);
-  if (node.isInt()) return static_cast<int>(node);
-  if (node.isReal()) {
-    const double v = static_cast<double>(node);
-    if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e9) return static_cast<int>(v);
-  }
-  throw InputError(name, 0, std::string("key '") + key + "': expected an integer");
+int Line(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
+
+bool Scalar(const YAML::Node& n, double* v) {
+  return n.IsScalar() && YAML::convert<double>::decode(n, *v);
 }
 
-double ReadReal(const cv::FileNode& node, const char* key, const std::string& name) {
-  if (!node.isInt() && !node.isReal()) {
-    throw InputError(name, 0, std::string("key '") + key + "': expected a number");
-  }
-  const double v = static_cast<double>(node);
-  if (!std::isfinite(v)) throw InputError(name, 0, std::string("key '") + key + "' is not finite");
+int ReadInt(const YAML::Node& root, const char* key, const std::string& name) {
+  const YAML::Node node = Required(root, key, "an integer", name);
+  double v = 0.0;
+  if (Scalar(node, &v) && std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e9) return static_cast<int>(v);
+  throw InputError(name, Line(node), std::string("key '") + key + "': expected an integer");
+}
+
+double ReadReal(const YAML::Node& node, const char* key, const std::string& name) {
+  double v = 0.0;
+  if (!Scalar(node, &v)) throw InputError(name, Line(node), std::string("key '") + key + "': expected a number");
+  if (!std::isfinite(v)) throw InputError(name, Line(node), std::string("key '") + key + "' is not finite");
   return v;
 }
 
-cv::Mat ReadMatrix(const cv::FileStorage& fs, const char* key, const char* expected,
-                   const std::string& name) {
-  const cv::FileNode node = Required(fs, key, expected, name);
-  cv::Mat m;
-  try {
-    if (node.isSeq()) {
-      std::vector<double> values;
-      node >> values;
-      m = cv::Mat(values, true).reshape(1, 1);
-    } else {
-      node >> m;
+struct Matrix {
+  int rows = 0, cols = 0;
+  std::vector<double> data;  // row-major
+  double at(int r, int c) const { return data[static_cast<size_t>(r * cols + c)]; }
+};
+
+// An !!opencv-matrix {rows, cols, dt, data: [...]} or a plain sequence (one row).
+Matrix ReadMatrix(const YAML::Node& root, const char* key, const char* expected, const std::string& name) {
+  const YAML::Node node = Required(root, key, expected, name);
+  const auto fail = [&](const std::string& why) {
+    throw InputError(name, Line(node), std::string("key '") + key + "': expected " + expected + (why.empty() ? "" : " (" + why + ")"));
+  };
+  Matrix m;
+  YAML::Node data;
+  if (node.IsSequence()) {
+    data = node;
+    m.rows = 1;
+    m.cols = static_cast<int>(node.size());
+  } else if (node.IsMap()) {
+    double rows = 0, cols = 0;
+    if (!Scalar(node["rows"], &rows) || !Scalar(node["cols"], &cols) || rows != std::floor(rows) ||
+        cols != std::floor(cols) || rows < 1 || cols < 1 || rows * cols > 1e6) {
+      fail("rows and cols must be positive integers");
     }
-  } catch (const cv::Exception& e) {
-    throw InputError(name, 0, std::string("key '") + key + "': expected " + expected + " (" + e.err + ")");
-  }
-  if (m.empty() || m.channels() != 1) {
-    throw InputError(name, 0, std::string("key '") + key + "': expected " + expected);
-  }
-  m.convertTo(m, CV_64F);
-  for (int r = 0; r < m.rows; ++r) {
-    for (int c = 0; c < m.cols; ++c) {
-      if (!std::isfinite(m.at<double>(r, c))) {
-        throw InputError(name, 0, std::string("key '") + key + "': value (" + std::to_string(r) +
-                                      "," + std::to_string(c) + ") is not finite");
-      }
+    m.rows = static_cast<int>(rows), m.cols = static_cast<int>(cols);
+    data = node["data"];
+    if (!data || !data.IsSequence()) fail("no data sequence");
+    if (data.size() != static_cast<size_t>(m.rows) * static_cast<size_t>(m.cols)) {
+      fail(std::to_string(data.size()) + " values for " + std::to_string(m.rows) + "x" + std::to_string(m.cols));
     }
+  } else {
+    fail("");
+  }
+  if (m.rows * m.cols == 0) fail("no values");
+  for (size_t i = 0; i < data.size(); ++i) {
+    double v = 0.0;
+    if (!Scalar(data[i], &v)) fail("value " + std::to_string(i + 1) + " is not a number");
+    if (!std::isfinite(v)) {
+      throw InputError(name, Line(node), std::string("key '") + key + "': value (" + std::to_string(i / m.cols) + "," +
+                                             std::to_string(i % m.cols) + ") is not finite");
+    }
+    m.data.push_back(v);
   }
   return m;
 }
@@ -113,46 +135,38 @@ void CameraCalibration::Check(const std::string& source) const {
 namespace {
 
 CameraCalibration ParseCalibrationOrThrow(const std::string& text, const std::string& name) {
-  cv::FileStorage fs;
-  try {
-    // OpenCV needs the YAML directive to tell YAML from XML/JSON in memory.
-    const bool has_directive = text.rfind("%YAML", 0) == 0;
-    const std::string doc = has_directive ? text : "%YAML:1.0\n" + text;
-    fs.open(doc, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throw InputError(name, 0, "not a valid OpenCV FileStorage YAML file: " + e.err);
-  }
-  if (!fs.isOpened()) throw InputError(name, 0, "not a valid OpenCV FileStorage YAML file");
+  // OpenCV's "%YAML:1.0" is no YAML directive: blanked (keeping the line numbers).
+  std::string doc = text;
+  if (doc.rfind("%YAML", 0) == 0) doc.replace(0, std::min(doc.find('\n'), doc.size()), "#");
+  const YAML::Node fs = ParseYaml(doc, name);
+  if (!fs.IsMap()) throw InputError(name, 0, "not a camera calibration (expected a map of keys: image_width, camera_matrix, ...)");
 
   CameraCalibration calib;
   calib.image_width = ReadInt(fs, "image_width", name);
   calib.image_height = ReadInt(fs, "image_height", name);
 
-  const cv::Mat K = ReadMatrix(fs, "camera_matrix", "a 3x3 opencv-matrix", name);
+  const Matrix K = ReadMatrix(fs, "camera_matrix", "a 3x3 opencv-matrix", name);
   if (K.rows != 3 || K.cols != 3) {
     throw InputError(name, 0, "key 'camera_matrix': expected a 3x3 matrix, got " +
                                   std::to_string(K.rows) + "x" + std::to_string(K.cols));
   }
-  if (K.at<double>(0, 1) != 0.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 ||
-      K.at<double>(2, 1) != 0.0 || K.at<double>(2, 2) != 1.0) {
+  if (K.at(0, 1) != 0.0 || K.at(1, 0) != 0.0 || K.at(2, 0) != 0.0 || K.at(2, 1) != 0.0 || K.at(2, 2) != 1.0) {
     throw InputError(name, 0,
                      "key 'camera_matrix': expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew, last row 0 0 1)");
   }
-  calib.fx = K.at<double>(0, 0);
-  calib.fy = K.at<double>(1, 1);
-  calib.cx = K.at<double>(0, 2);
-  calib.cy = K.at<double>(1, 2);
+  calib.fx = K.at(0, 0);
+  calib.fy = K.at(1, 1);
+  calib.cx = K.at(0, 2);
+  calib.cy = K.at(1, 2);
 
-  const cv::Mat D = ReadMatrix(fs, "distortion_coefficients",
-                               "a 1x5 opencv-matrix k1 k2 p1 p2 k3", name);
-  const int n = static_cast<int>(D.total());
+  const Matrix D = ReadMatrix(fs, "distortion_coefficients", "a 1x5 opencv-matrix k1 k2 p1 p2 k3", name);
+  const int n = static_cast<int>(D.data.size());
   if ((D.rows != 1 && D.cols != 1) || n < 4) {
     throw InputError(name, 0, "key 'distortion_coefficients': expected 4 or 5 values (k1 k2 p1 p2 [k3]), got " +
                                   std::to_string(D.rows) + "x" + std::to_string(D.cols));
   }
-  const cv::Mat flat = D.reshape(1, 1);
   for (int i = 0; i < n; ++i) {
-    const double v = flat.at<double>(0, i);
+    const double v = D.data[static_cast<size_t>(i)];
     if (i < 5) {
       calib.distortion[i] = v;
     } else if (v != 0.0) {
@@ -161,9 +175,9 @@ CameraCalibration ParseCalibrationOrThrow(const std::string& text, const std::st
     }
   }
 
-  const cv::FileNode dm = fs["distortion_model"];
-  if (!dm.empty() && !dm.isNone()) {
-    const std::string model = dm.isString() ? static_cast<std::string>(dm) : std::string("(not a string)");
+  const YAML::Node dm = fs["distortion_model"];
+  if (dm && !dm.IsNull()) {
+    const std::string model = dm.IsScalar() ? dm.Scalar() : std::string("(not a string)");
     if (model == "radial-tangential" || model == "plumb_bob" || model == "radtan") {
       calib.distortion_model = DistortionModel::kRadialTangential;
     } else if (model == "equidistant" || model == "fisheye") {
@@ -177,8 +191,8 @@ CameraCalibration ParseCalibrationOrThrow(const std::string& text, const std::st
     }
   }
   calib.fps = ReadReal(Required(fs, "fps", "a number (frames per second)", name), "fps", name);
-  const cv::FileNode rs = fs["rolling_shutter_line_s"];
-  if (!rs.empty() && !rs.isNone()) calib.rolling_shutter_line_s = ReadReal(rs, "rolling_shutter_line_s", name);
+  const YAML::Node rs = fs["rolling_shutter_line_s"];
+  if (rs && !rs.IsNull()) calib.rolling_shutter_line_s = ReadReal(rs, "rolling_shutter_line_s", name);
   calib.Check(name);
   return calib;
 }
@@ -186,16 +200,10 @@ CameraCalibration ParseCalibrationOrThrow(const std::string& text, const std::st
 }  // namespace
 
 CameraCalibration ParseCalibration(const std::string& text, const std::string& name) {
-  // OpenCV's parser lets more than cv::Exception out on some malformed files (a
-  // std::length_error was found by fuzzing): all of it is bad input.
   try {
     return ParseCalibrationOrThrow(text, name);
-  } catch (const InputError&) {
-    throw;
-  } catch (const cv::Exception& e) {
-    throw InputError(name, 0, "not a valid OpenCV FileStorage YAML file: " + e.err);
-  } catch (const std::exception& e) {
-    throw InputError(name, 0, std::string("not a valid OpenCV FileStorage YAML file (") + e.what() + ")");
+  } catch (const YAML::Exception& e) {
+    throw InputError(name, e.mark.line >= 0 ? e.mark.line + 1 : 0, "not a valid camera.yaml: " + e.msg);
   }
 }
 

@@ -90,7 +90,7 @@ TEST(Calibration, BadInputNamesTheField) {
   ExpectCalibError(Replace(kOrbSlamStyle, "image_height: 480", "image_height: -4"), "image_height");
   ExpectCalibError(Replace(Replace(kOrbSlamStyle, "cols: 5", "cols: 2"), "0.1, -0.2, 0.001, 0.002, 0.05", "0.1, 0.2"),
                    "distortion_coefficients");
-  ExpectCalibError("image_width: [1, 2\n", "not a valid OpenCV FileStorage YAML");
+  ExpectCalibError("image_width: [1, 2\n", "camera.yaml:2: column 1: not valid YAML");
   ExpectCalibError("", "");
 }
 
