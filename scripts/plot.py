@@ -61,7 +61,11 @@ def main():
     ap.add_argument("runs", nargs="+", help="run folders, evaluated (metrics.json, trajectory_aligned.txt)")
     ap.add_argument("-o", "--output", required=True, help="folder for the PNGs")
     ap.add_argument("--title", help="the sequence's name in the titles (default: SEQ's folder name)")
+    ap.add_argument("--dpi", type=int, default=110,
+                    help="pixels per inch: ate_over_time.png is 8 x 3.5 inches, top_down.png 5 x 4.5 per run")
     a = ap.parse_args()
+    if not 20 <= a.dpi <= 600:
+        sys.exit(f"--dpi {a.dpi}: expected 20..600")
 
     gt = load_tum(os.path.join(a.seq, "groundtruth.txt"))
     runs = []
@@ -88,7 +92,7 @@ def main():
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(a.output, "ate_over_time.png"), dpi=110)
+    fig.savefig(os.path.join(a.output, "ate_over_time.png"), dpi=a.dpi)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.5), squeeze=False)
@@ -104,7 +108,7 @@ def main():
         fig.colorbar(sc, ax=ax, label="ATE (m)")
     fig.suptitle(f"{name}: top view")
     fig.tight_layout()
-    fig.savefig(os.path.join(a.output, "top_down.png"), dpi=110)
+    fig.savefig(os.path.join(a.output, "top_down.png"), dpi=a.dpi)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(max(3.0, 1.2 * len(runs) + 1.5), 3.2))
@@ -116,7 +120,7 @@ def main():
     ax.set_ylabel("ATE RMSE (m)")
     ax.set_title(name)
     fig.tight_layout()
-    fig.savefig(os.path.join(a.output, "rmse.png"), dpi=110)
+    fig.savefig(os.path.join(a.output, "rmse.png"), dpi=a.dpi)
     plt.close(fig)
     print(f"plots: {', '.join(os.path.join(a.output, p) for p in ('ate_over_time.png', 'top_down.png', 'rmse.png'))}")
 

@@ -58,7 +58,7 @@ gtest_discover_tests(slam_inputs_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_L
 
 # `mhslam eval SEQ OUT` on runs made from the truth with known errors (cached render).
 add_executable(eval_run_test eval_run_test.cpp)
-target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_eval
+target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_eval opencv_imgcodecs
                       nlohmann_json::nlohmann_json mhslam_warnings)
 target_compile_definitions(eval_run_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(eval_run_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_eval)

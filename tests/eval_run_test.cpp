@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -186,10 +188,20 @@ TEST_F(EvalRun, TableTwoBoldsTheLowerRmsePerSequence) {
   // the plots of both runs (scripts/plot.py, Debian's matplotlib)
   const std::string plots = tmp_.File("plots");
   const std::string cmd = "/usr/bin/python3 " + std::string(MHSLAM_SOURCE_DIR) + "/scripts/plot.py " + *seq_ + " " + a +
-                          " " + b + " -o " + plots + " > /dev/null";
+                          " " + b + " -o " + plots + " --dpi 80 > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  for (const char* png : {"ate_over_time.png", "top_down.png", "rmse.png"}) {
-    EXPECT_GT(fs::file_size(plots + "/" + png), 10000u) << png;
+  // the requested size (inches x dpi), and not blank
+  for (const auto& [png, w, h] : std::vector<std::tuple<std::string, int, int>>{
+           {"ate_over_time.png", 640, 280}, {"top_down.png", 800, 360}, {"rmse.png", -1, 256}}) {
+    const cv::Mat img = cv::imread(plots + "/" + png, cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(img.empty()) << png;
+    if (w > 0) {
+      EXPECT_EQ(img.cols, w) << png;
+    }
+    EXPECT_EQ(img.rows, h) << png;
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(img, mean, stddev);
+    EXPECT_GT(stddev[0], 10.0) << png << " is blank";
   }
   const RunRow ra = ReadRunRow(a), rb = ReadRunRow(b);
   ASSERT_TRUE(ra.rmse && rb.rmse);
