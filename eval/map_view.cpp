@@ -244,32 +244,32 @@ Frame FrameOf(const MapView& v) {
   if (std::abs(x.dot(f.up)) > 0.9) x = Eigen::Vector3d::UnitY();
   f.e1 = (x - x.dot(f.up) * f.up).normalized();
   f.e2 = f.up.cross(f.e1);
-  std::vector<double> a, b, c;
+  auto in_view = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(p.dot(f.e1), p.dot(f.e2), p.dot(f.up)); };
+  // Point clouds by their 1st..99th percentiles (a few far points must not shrink the
+  // view), the trajectories, markers and rooms whole.
+  std::array<std::vector<double>, 3> cloud;
   auto add = [&](const Eigen::Vector3d& p) {
-    a.push_back(p.dot(f.e1)), b.push_back(p.dot(f.e2)), c.push_back(p.dot(f.up));
+    const Eigen::Vector3d q = in_view(p);
+    for (int k = 0; k < 3; ++k) cloud[static_cast<size_t>(k)].push_back(q[k]);
   };
   for (const auto& p : v.points) add(p.position.cast<double>());
   for (const auto& p : v.reference_cloud) add(p.cast<double>());
-  const size_t robust = a.size();  // points: percentiles; the rest: all of it
-  std::vector<double> a2, b2, c2;
-  auto add_all = [&](const Eigen::Vector3d& p) {
-    a2.push_back(p.dot(f.e1)), b2.push_back(p.dot(f.e2)), c2.push_back(p.dot(f.up));
-  };
-  for (const auto& p : v.trajectory) add_all(p);
-  for (const auto& p : v.ground_truth) add_all(p);
-  for (const auto& m : v.markers) add_all(m.T_w_m.translation());
-  for (const auto& r : v.rooms) add_all(r.centre);
-  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-  const std::vector<double>* sets[3] = {&a, &b, &c};
-  const std::vector<double>* sets2[3] = {&a2, &b2, &c2};
-  for (int k = 0; k < 3; ++k) {
-    if (robust > 0) {
-      lo[k] = std::min(lo[k], Percentile(*sets[k], 0.01));
-      hi[k] = std::max(hi[k], Percentile(*sets[k], 0.99));
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
+  if (!cloud[0].empty()) {
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = Percentile(cloud[static_cast<size_t>(k)], 0.01);
+      hi[k] = Percentile(cloud[static_cast<size_t>(k)], 0.99);
     }
-    for (double x2 : *sets2[k]) lo[k] = std::min(lo[k], x2), hi[k] = std::max(hi[k], x2);
   }
-  const Eigen::Vector3d mid(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]));
+  auto extend = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d q = in_view(p);
+    lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+  };
+  for (const auto& p : v.trajectory) extend(p);
+  for (const auto& p : v.ground_truth) extend(p);
+  for (const auto& m : v.markers) extend(m.T_w_m.translation());
+  for (const auto& r : v.rooms) extend(r.centre);
+  const Eigen::Vector3d mid = 0.5 * (lo + hi);
   f.centre = mid.x() * f.e1 + mid.y() * f.e2 + mid.z() * f.up;
   f.half_1 = std::max(0.5, 0.5 * (hi[0] - lo[0]));
   f.half_2 = std::max(0.5, 0.5 * (hi[1] - lo[1]));

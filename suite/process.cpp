@@ -70,6 +70,7 @@ int WaitProcess(pid_t pid) {
 pid_t WaitAnyProcess(int* status_out) {
   int status = 0;
   const pid_t pid = ::waitpid(-1, &status, 0);
+  if (pid < 0 && errno != EINTR) throw LogicError(std::string("waitpid: ") + std::strerror(errno));
   if (pid > 0) *status_out = DecodeStatus(status);
   return pid;
 }

@@ -20,7 +20,7 @@ pid_t StartProcess(const std::vector<std::string>& argv, const std::string& log_
 // Waits for `pid`: its exit status, or 128 + the signal that ended it.
 int WaitProcess(pid_t pid);
 // Waits for any child; returns its pid and sets *status as WaitProcess does; -1 when
-// interrupted by a signal (EINTR) or when there is no child.
+// interrupted by a signal (EINTR). LogicError when there is no child to wait for.
 pid_t WaitAnyProcess(int* status);
 
 // StartProcess + WaitProcess.
