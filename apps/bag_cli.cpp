@@ -16,6 +16,7 @@ void AddBagCommands(CLI::App& app) {
   info->add_option("BAG", *path, "ROS1 bag")->required();
   info->callback([path] {
     const slam::BagInfo b = slam::ReadBagInfo(*path);
+    if (!b.stopped.empty()) std::fprintf(stderr, "warning: %s\n", b.stopped.c_str());
     std::printf("%-40s %-32s %8s %9s\n", "topic", "type", "messages", "rate (Hz)");
     for (const slam::BagTopic& t : b.topics) {
       std::printf("%-40s %-32s %8zu %9.2f\n", t.name.c_str(), t.type.c_str(), t.count, t.RateHz());
@@ -40,7 +41,9 @@ void AddBagCommands(CLI::App& app) {
   poses_cmd->add_option("--topic", poses->topic, "pose topic, e.g. /ground_truth/pose")->required();
   poses_cmd->add_option("-o,--output", poses->out, "TUM file to write")->required();
   poses_cmd->callback([poses] {
-    const Trajectory traj = slam::ReadBagPoses(poses->bag, poses->topic);
+    std::string warning;
+    const Trajectory traj = slam::ReadBagPoses(poses->bag, poses->topic, &warning);
+    if (!warning.empty()) std::fprintf(stderr, "warning: %s\n", warning.c_str());
     WriteTrajectory(poses->out, traj, TrajectoryFormat::kTum);
     std::fprintf(stderr, "bag poses: %zu poses from %s to %s\n", traj.size(), poses->topic.c_str(), poses->out.c_str());
   });

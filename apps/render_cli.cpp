@@ -31,12 +31,16 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--png-level", a->options.png_level, "zlib level of the PNG frames (0-9)")->capture_default_str();
   cmd->add_flag("--force", a->options.force, "render even if the folder is up to date");
   cmd->add_flag("--bag", a->options.bag, "also write the frames as a ROS1 bag (sequence.bag, D435 topics)");
+  cmd->add_option("--bag-compression", a->options.bag_compression, "the bag's chunks: none, bz2, lz4 (implies --bag)")
+      ->check(CLI::IsMember({"none", "bz2", "lz4"}))
+      ->capture_default_str();
   cmd->add_flag("--grey", a->grey, "write 8-bit grey frames (faster to encode; what the SLAM reads)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");
   cmd->callback([a] {
     const std::string text = ReadFile(a->scene);
     synth::Scene scene = synth::ParseScene(text, a->scene);
     if (a->grey) scene.sensor.grey = true;
+    if (a->options.bag_compression != "none") a->options.bag = true;
     if (a->frames > 0) a->options.frames = a->frames;
     if (a->spp > 0) a->options.spp = a->spp;
     if (a->fps > 0) a->options.fps = a->fps;

@@ -4,6 +4,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d feature
 
 add_library(mhslam_slam
   ba_costs.cpp
+  bag_records.cpp
   bag_source.cpp
   frame.cpp
   frontend.cpp
@@ -26,4 +27,4 @@ add_library(mhslam::slam ALIAS mhslam_slam)
 target_link_libraries(mhslam_slam
   PUBLIC mhslam_core opencv_core
   PRIVATE yaml-cpp Ceres::ceres nlohmann_json::nlohmann_json Threads::Threads opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_features2d opencv_aruco opencv_videoio mhslam_warnings)
-target_link_libraries(mhslam_slam PRIVATE mhslam_rosbag)
+target_link_libraries(mhslam_slam PRIVATE mhslam_rosbag roslz4 bz2)

@@ -1,10 +1,11 @@
 // The one slam file that includes the ROS headers.
 #include "slam/bag_source.h"
 
-#include <cstring>
-#include <fstream>
+#include <algorithm>
 #include <map>
 #include <optional>
+
+#include <boost/make_shared.hpp>
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -19,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "slam/bag_records.h"
 
 namespace mhslam::slam {
 namespace {
@@ -63,124 +65,132 @@ cv::Mat GreyFromImage(const sensor_msgs::Image& m, std::string* why) {
   return grey;
 }
 
-// The record structure of a ROS bag v2.0, walked before rosbag_storage opens it: every
-// top-level record (op, header, data) must fit in the file, and the sizes rosbag will
-// allocate from (a chunk's uncompressed size, a header's length) must be sane — else
-// rosbag allocates what a corrupt length says (fuzzing found a 4 GB header length that
-// exhausted memory inside the library). Bags of other versions are left to rosbag.
-void CheckBagRecords(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "cannot open the bag");
-  in.seekg(0, std::ios::end);
-  const uint64_t size = static_cast<uint64_t>(in.tellg());
-  in.seekg(0);
-  char magic[13] = {0};
-  in.read(magic, 13);
-  if (!in || std::string(magic, 13) != "#ROSBAG V2.0\n") return;
-  auto u32 = [&](uint64_t at, const char* what) {
-    uint32_t v = 0;
-    if (!in.read(reinterpret_cast<char*>(&v), 4)) {
-      throw InputError(path, 0, std::string("cut short in a record's ") + what + " at byte " + std::to_string(at) +
-                                    " (a bag written to the end has its index there)");
+// The messages of a bag, one topic or all, through rosbag_storage when the bag is
+// whole (in time order, from its index) and through the record reader when the library
+// cannot open it: cut short, corrupt after some record, never indexed (file order,
+// every intact chunk). The record walk runs first in every case: rosbag allocates what
+// a corrupt length says (fuzzing found a 4 GB header length that exhausted memory
+// inside the library). Bags of other versions are left to rosbag.
+class Messages {
+ public:
+  Messages(const std::string& path, std::optional<std::string> topic) : path_(path), topic_(std::move(topic)) {
+    const BagScan scan = ScanBagRecords(path);
+    if (scan.v2 && !scan.Intact()) {
+      damage_ = scan.problem;
+      records_ = std::make_unique<BagRecordReader>(path);
+      return;
     }
-    return v;
-  };
-  constexpr uint32_t kMaxHeader = 16u << 20;         // bytes; real headers are a few KB
-  constexpr uint64_t kMaxChunk = uint64_t{1} << 30;  // uncompressed chunk bytes
-  uint64_t pos = 13;
-  size_t records = 0;
-  while (pos < size) {
-    const uint32_t header_len = u32(pos, "header length");
-    if (header_len > kMaxHeader || pos + 4 + header_len + 4 > size) {
-      throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) + " claims a " +
-                                    std::to_string(header_len) + "-byte header, the file has " +
-                                    std::to_string(size - pos) + " bytes left: corrupt or cut short");
+    try {
+      bag_.open(path, rosbag::bagmode::Read);
+      view_ = topic_ ? std::make_unique<rosbag::View>(bag_, rosbag::TopicQuery(*topic_)) : std::make_unique<rosbag::View>(bag_);
+    } catch (const std::exception& e) {
+      throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
     }
-    std::string header(header_len, '\0');
-    in.read(header.data(), header_len);
-    // fields: uint32 length, then name=value
-    int op = -1;
-    std::string compression;
-    std::optional<uint64_t> chunk_size, index_pos;
-    for (size_t f = 0; f + 4 <= header.size();) {
-      uint32_t len = 0;
-      std::memcpy(&len, header.data() + f, 4);
-      if (len > header.size() - f - 4) {
-        throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) +
-                                      ": a header field runs past its header: corrupt");
-      }
-      const std::string field = header.substr(f + 4, len);
-      const size_t eq = field.find('=');
-      if (eq != std::string::npos) {
-        const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
-        if (name == "op" && value.size() == 1) op = static_cast<unsigned char>(value[0]);
-        if (name == "compression") compression = value;
-        if (name == "size" && value.size() == 4) {
-          uint32_t v;
-          std::memcpy(&v, value.data(), 4);
-          chunk_size = v;
-        }
-        if (name == "index_pos" && value.size() == 8) {
-          uint64_t v;
-          std::memcpy(&v, value.data(), 8);
-          index_pos = v;
-        }
-      }
-      f += 4 + len;
-    }
-    const uint64_t data_at = pos + 4 + header_len;
-    const uint32_t data_len = u32(data_at, "data length");
-    if (data_at + 4 + data_len > size) {
-      throw InputError(path, 0, "record " + std::to_string(records) + " at byte " + std::to_string(pos) + " claims " +
-                                    std::to_string(data_len) + " bytes of data, the file has " +
-                                    std::to_string(size - data_at - 4) + " left: corrupt or cut short");
-    }
-    if (op == 0x03 && index_pos && *index_pos > size) {
-      throw InputError(path, 0, "the bag header puts its index at byte " + std::to_string(*index_pos) +
-                                    ", past the end of the " + std::to_string(size) + "-byte file: cut short or corrupt");
-    }
-    if (op == 0x05 && chunk_size &&
-        (*chunk_size > kMaxChunk || (compression == "none" && *chunk_size != data_len))) {
-      throw InputError(path, 0, "chunk at byte " + std::to_string(pos) + " claims " + std::to_string(*chunk_size) +
-                                    " bytes uncompressed (" + (compression.empty() ? "?" : compression) + ", " +
-                                    std::to_string(data_len) + " stored): corrupt");
-    }
-    pos = data_at + 4 + data_len;
-    in.seekg(static_cast<std::streamoff>(pos));
-    ++records;
   }
-}
+
+  bool damaged() const { return records_ != nullptr; }
+  // The number of messages: the index's count; a damaged bag's by a first pass.
+  size_t Count() const {
+    if (view_) return view_->size();
+    size_t n = 0;
+    BagRecordReader pass(path_);
+    for (BagRecordMessage m; pass.Next(&m);) n += !topic_ || m.topic == *topic_;
+    return n;
+  }
+  // The connections of an intact bag, in index order (a damaged bag's come with its messages).
+  std::vector<std::pair<std::string, std::string>> Topics() const {
+    std::vector<std::pair<std::string, std::string>> topics;
+    if (view_) for (const rosbag::ConnectionInfo* c : view_->getConnections()) topics.emplace_back(c->topic, c->datatype);
+    return topics;
+  }
+
+  bool Next() {
+    if (records_) {
+      while (records_->Next(&raw_)) {
+        if (!topic_ || raw_.topic == *topic_) return true;
+      }
+      return false;
+    }
+    try {
+      if (!started_) it_ = view_->begin();
+      else ++it_;
+      started_ = true;
+    } catch (const std::exception& e) {  // a corrupt chunk the index pointed at
+      error_ = e.what();
+      return false;
+    }
+    return it_ != view_->end();
+  }
+  const std::string& topic() const { return records_ ? raw_.topic : it_->getTopic(); }
+  const std::string& type() const { return records_ ? raw_.type : it_->getDataType(); }
+  double time() const { return records_ ? raw_.time : it_->getTime().toSec(); }
+  // The message as T; null when it holds another type. Throws when it is malformed.
+  template <class T>
+  boost::shared_ptr<T> As() {
+    if (!records_) return it_->instantiate<T>();
+    if (raw_.type != ros::message_traits::datatype<T>()) return nullptr;
+    auto m = boost::make_shared<T>();
+    ros::serialization::IStream stream(reinterpret_cast<uint8_t*>(raw_.data.data()), static_cast<uint32_t>(raw_.data.size()));
+    ros::serialization::deserialize(stream, *m);
+    return m;
+  }
+  // Non-empty when the bag is damaged or reading stopped early: where and why.
+  std::string Stopped(size_t read) const {
+    if (records_) {
+      return path_ + ": damaged (" + damage_ + "); " +
+             (records_->stopped().empty() ? "read its " + std::to_string(records_->messages()) + " messages, " +
+                                                std::to_string(records_->chunks()) + " chunks, in file order"
+                                          : "stopped at " + records_->stopped());
+    }
+    return error_.empty() ? std::string() : path_ + ": stopped after " + std::to_string(read) + " messages (" + error_ + ")";
+  }
+
+ private:
+  std::string path_;
+  std::optional<std::string> topic_;
+  rosbag::Bag bag_;
+  std::unique_ptr<rosbag::View> view_;
+  rosbag::View::iterator it_;
+  bool started_ = false;
+  std::string error_;
+  std::unique_ptr<BagRecordReader> records_;
+  std::string damage_;
+  BagRecordMessage raw_;
+};
 
 }  // namespace
 
 BagInfo ReadBagInfo(const std::string& path) {
   BagInfo info;
-  CheckBagRecords(path);
   try {
-    rosbag::Bag bag(path, rosbag::bagmode::Read);
-    rosbag::View view(bag);
+    Messages messages(path, std::nullopt);
     std::map<std::string, size_t> index;
-    for (const rosbag::ConnectionInfo* c : view.getConnections()) {
-      if (index.count(c->topic)) continue;
-      index[c->topic] = info.topics.size();
-      info.topics.push_back({c->topic, c->datatype, 0, 0.0, 0.0});
-    }
-    for (const rosbag::MessageInstance& m : view) {
-      BagTopic& t = info.topics[index[m.getTopic()]];
-      const double s = m.getTime().toSec();
+    const auto topic_of = [&](const std::string& name, const std::string& type) -> BagTopic& {
+      const auto [it, added] = index.emplace(name, info.topics.size());
+      if (added) info.topics.push_back({name, type, 0, 0.0, 0.0});
+      return info.topics[it->second];
+    };
+    for (const auto& [name, type] : messages.Topics()) topic_of(name, type);
+    size_t read = 0;
+    while (messages.Next()) {
+      ++read;
+      BagTopic& t = topic_of(messages.topic(), messages.type());
+      const double s = messages.time();
       if (t.count == 0) t.first_s = s;
-      t.last_s = s;
+      t.last_s = std::max(t.last_s, s);
       ++t.count;
-      if (!info.calibration && m.getDataType() == "sensor_msgs/CameraInfo") {
-        if (auto ci = m.instantiate<sensor_msgs::CameraInfo>()) {
-          info.camera_info_topic = m.getTopic();
+      if (!info.calibration && messages.type() == "sensor_msgs/CameraInfo") {
+        if (auto ci = messages.As<sensor_msgs::CameraInfo>()) {
+          info.camera_info_topic = messages.topic();
           info.calibration = FromCameraInfo(*ci);
           info.distortion_model = ci->distortion_model;
         }
       }
     }
-  } catch (const rosbag::BagException& e) {
-    throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
+    info.stopped = messages.Stopped(read);
+    if (messages.damaged() && read == 0) throw InputError(path, 0, "no intact message in the bag: " + info.stopped);
+  } catch (const InputError&) {
+    throw;
   } catch (const std::exception& e) {
     throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
   }
@@ -188,46 +198,43 @@ BagInfo ReadBagInfo(const std::string& path) {
 }
 
 BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topic) {
-  CheckBagRecords(path);
   try {
-    rosbag::Bag bag(path, rosbag::bagmode::Read);
-    rosbag::View view(bag, rosbag::TopicQuery(topic));
-    for (const rosbag::MessageInstance& m : view) {
-      auto ci = m.instantiate<sensor_msgs::CameraInfo>();
-      if (!ci) throw InputError(path, 0, "topic '" + topic + "' holds " + m.getDataType() + ", expected sensor_msgs/CameraInfo");
+    Messages messages(path, topic);
+    if (messages.Next()) {
+      auto ci = messages.As<sensor_msgs::CameraInfo>();
+      if (!ci) throw InputError(path, 0, "topic '" + topic + "' holds " + messages.type() + ", expected sensor_msgs/CameraInfo");
       return {FromCameraInfo(*ci), ci->distortion_model};
     }
-  } catch (const rosbag::BagException& e) {
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
     throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
   }
   throw InputError(path, 0, "no messages on the camera info topic '" + topic + "'");
 }
 
-Trajectory ReadBagPoses(const std::string& path, const std::string& topic) {
+Trajectory ReadBagPoses(const std::string& path, const std::string& topic, std::string* warning) {
   Trajectory traj;
-  size_t messages = 0;
-  CheckBagRecords(path);
+  size_t read = 0;
   try {
-    rosbag::Bag bag(path, rosbag::bagmode::Read);
-    rosbag::View view(bag, rosbag::TopicQuery(topic));
-    for (const rosbag::MessageInstance& m : view) {
-      ++messages;
+    Messages messages(path, topic);
+    for (; messages.Next(); ++read) {
       const geometry_msgs::Pose* pose = nullptr;
       double stamp = 0.0;
       geometry_msgs::PoseStamped::ConstPtr ps;
       geometry_msgs::PoseWithCovarianceStamped::ConstPtr pc;
       nav_msgs::Odometry::ConstPtr od;
-      if ((ps = m.instantiate<geometry_msgs::PoseStamped>())) {
+      if ((ps = messages.As<geometry_msgs::PoseStamped>())) {
         pose = &ps->pose;
         stamp = ps->header.stamp.toSec();
-      } else if ((pc = m.instantiate<geometry_msgs::PoseWithCovarianceStamped>())) {
+      } else if ((pc = messages.As<geometry_msgs::PoseWithCovarianceStamped>())) {
         pose = &pc->pose.pose;
         stamp = pc->header.stamp.toSec();
-      } else if ((od = m.instantiate<nav_msgs::Odometry>())) {
+      } else if ((od = messages.As<nav_msgs::Odometry>())) {
         pose = &od->pose.pose;
         stamp = od->header.stamp.toSec();
       } else {
-        throw InputError(path, 0, "topic '" + topic + "' holds " + m.getDataType() +
+        throw InputError(path, 0, "topic '" + topic + "' holds " + messages.type() +
                                       ", expected geometry_msgs/PoseStamped, PoseWithCovarianceStamped or nav_msgs/Odometry");
       }
       if (traj.has_stamps() && !(stamp > traj.stamps.back())) continue;  // repeated or out of order
@@ -235,35 +242,39 @@ Trajectory ReadBagPoses(const std::string& path, const std::string& topic) {
       traj.Append(stamp, PoseFromPositionQuatXYZW(Eigen::Vector3d(pose->position.x, pose->position.y, pose->position.z),
                                                   o.x, o.y, o.z, o.w));
     }
-  } catch (const rosbag::BagException& e) {
+    if (warning) *warning = messages.Stopped(read);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
     throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
   }
-  if (messages == 0) throw InputError(path, 0, "no messages on the pose topic '" + topic + "'");
+  if (read == 0) throw InputError(path, 0, "no messages on the pose topic '" + topic + "'");
   return traj;
 }
 
 struct BagImageSource::Impl {
   std::string path, topic;
-  rosbag::Bag bag;
-  std::unique_ptr<rosbag::View> view;
-  rosbag::View::iterator it;
+  std::unique_ptr<Messages> messages;
   size_t size = 0, read = 0;
+  bool ended = false;
   std::string stopped;
 };
 
 BagImageSource::BagImageSource(const std::string& path, const std::string& topic) : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
   impl_->topic = topic;
-  CheckBagRecords(path);
   try {
-    impl_->bag.open(path, rosbag::bagmode::Read);
-    impl_->view = std::make_unique<rosbag::View>(impl_->bag, rosbag::TopicQuery(topic));
+    impl_->messages = std::make_unique<Messages>(path, topic);
+    impl_->size = impl_->messages->Count();
+  } catch (const InputError&) {
+    throw;
   } catch (const std::exception& e) {
     throw InputError(path, 0, std::string("cannot read the bag: ") + e.what());
   }
-  impl_->size = impl_->view->size();
-  if (impl_->size == 0) throw InputError(path, 0, "no messages on the image topic '" + topic + "'");
-  impl_->it = impl_->view->begin();
+  if (impl_->size == 0) {
+    const std::string damage = impl_->messages->damaged() ? " (" + impl_->messages->Stopped(0) + ")" : "";
+    throw InputError(path, 0, "no messages on the image topic '" + topic + "'" + damage);
+  }
 }
 
 BagImageSource::~BagImageSource() = default;
@@ -271,38 +282,35 @@ BagImageSource::~BagImageSource() = default;
 size_t BagImageSource::size() const { return impl_->size; }
 
 std::optional<BagFrame> BagImageSource::Next(std::string* warning) {
-  if (impl_->it == impl_->view->end()) return std::nullopt;
-  // the iterator owns the message: read it before advancing
-  const rosbag::MessageInstance& m = *impl_->it;
+  if (impl_->ended) return std::nullopt;
+  Messages& m = *impl_->messages;
+  if (!m.Next()) {
+    impl_->ended = true;
+    impl_->stopped = m.Stopped(impl_->read);
+    return std::nullopt;
+  }
   std::string why;
   BagFrame frame;
   try {
-    if (auto img = m.instantiate<sensor_msgs::Image>()) {
+    if (auto img = m.As<sensor_msgs::Image>()) {
       frame.stamp = img->header.stamp.toSec();
       frame.grey = GreyFromImage(*img, &why);
-    } else if (auto c = m.instantiate<sensor_msgs::CompressedImage>()) {
+    } else if (auto c = m.As<sensor_msgs::CompressedImage>()) {
       frame.stamp = c->header.stamp.toSec();
       frame.grey = cv::imdecode(c->data, cv::IMREAD_GRAYSCALE);
       if (frame.grey.empty()) why = "cannot decode the compressed image (format '" + c->format + "')";
     } else {
-      why = "message type " + m.getDataType() + " is not sensor_msgs/Image or CompressedImage";
+      why = "message type " + m.type() + " is not sensor_msgs/Image or CompressedImage";
     }
   } catch (const std::exception& e) {
     frame.grey.release();
     why = e.what();
   }
-  if (frame.stamp <= 0.0) frame.stamp = m.getTime().toSec();  // header without stamp: bag time
+  if (frame.stamp <= 0.0) frame.stamp = m.time();  // header without stamp: bag time
   if (frame.grey.empty() && warning) {
-    *warning = impl_->path + ": " + impl_->topic + " at " + std::to_string(m.getTime().toSec()) + " s: " + why + ", skipped";
+    *warning = impl_->path + ": " + impl_->topic + " at " + std::to_string(m.time()) + " s: " + why + ", skipped";
   }
   ++impl_->read;
-  try {
-    ++impl_->it;
-  } catch (const std::exception& e) {  // a truncated or corrupt chunk: keep what was read
-    impl_->stopped = impl_->path + ": stopped after " + std::to_string(impl_->read) + " of " +
-                     std::to_string(impl_->size) + " messages on " + impl_->topic + " (" + e.what() + ")";
-    impl_->it = impl_->view->end();
-  }
   return frame;
 }
 

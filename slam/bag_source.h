@@ -28,9 +28,15 @@ struct BagInfo {
   std::optional<std::string> camera_info_topic;
   std::optional<CameraCalibration> calibration;  // from the first CameraInfo
   std::string distortion_model;                  // as the CameraInfo says
+  // Non-empty for a damaged bag (cut short, corrupt, never indexed) read chunk by chunk:
+  // where and why it stopped, what was read.
+  std::string stopped;
 };
 
-// Throws InputError naming the bag when it cannot be opened or read.
+// A damaged bag — cut short, corrupt after some record, never indexed — is read chunk
+// by chunk up to the damage (every intact message, in file order) and says so in
+// `stopped`. Throws InputError naming the bag when it cannot be opened or has no intact
+// message.
 BagInfo ReadBagInfo(const std::string& path);
 
 struct BagCameraInfo {
@@ -43,7 +49,8 @@ BagCameraInfo ReadBagCameraInfo(const std::string& path, const std::string& topi
 // The poses of a geometry_msgs/PoseStamped, PoseWithCovarianceStamped or
 // nav_msgs/Odometry topic as a trajectory (header stamps; a repeated stamp keeps the
 // first pose). Throws InputError when the topic is absent or holds another type.
-Trajectory ReadBagPoses(const std::string& path, const std::string& topic);
+// `warning` gets where a damaged bag stopped.
+Trajectory ReadBagPoses(const std::string& path, const std::string& topic, std::string* warning = nullptr);
 
 struct BagFrame {
   double stamp = 0.0;  // header.stamp, seconds
@@ -62,7 +69,8 @@ class BagImageSource {
   // Decodes the next frame; nullopt at the end. A frame that cannot be decoded comes
   // back with an empty image and the reason in `warning` (the run skips and counts it).
   std::optional<BagFrame> Next(std::string* warning = nullptr);
-  // Non-empty when reading stopped early at a corrupt or truncated chunk: where and why.
+  // After the last frame: non-empty when the bag is damaged or reading stopped early at
+  // a corrupt chunk: where and why.
   const std::string& stopped() const;
 
  private:

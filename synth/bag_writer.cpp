@@ -20,10 +20,16 @@ struct BagWriter::Impl {
   bool open = false;
 };
 
-BagWriter::BagWriter(const std::string& path, const CameraCalibration& k) : impl_(std::make_unique<Impl>()) {
+BagWriter::BagWriter(const std::string& path, const CameraCalibration& k, const std::string& compression)
+    : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
+  rosbag::CompressionType type = rosbag::compression::Uncompressed;
+  if (compression == "bz2") type = rosbag::compression::BZ2;
+  else if (compression == "lz4") type = rosbag::compression::LZ4;
+  else if (compression != "none") throw InputError("bag compression '" + compression + "': expected none, bz2 or lz4");
   try {
     impl_->bag.open(path, rosbag::bagmode::Write);
+    impl_->bag.setCompression(type);
   } catch (const rosbag::BagException& e) {
     throw InputError(path, 0, std::string("cannot create the bag: ") + e.what());
   }

@@ -17,7 +17,8 @@ namespace mhslam::synth {
 
 class BagWriter {
  public:
-  BagWriter(const std::string& path, const CameraCalibration& calibration);
+  // `compression`: "none", "bz2" or "lz4" (the chunks', as `rosbag record --bz2|--lz4`).
+  BagWriter(const std::string& path, const CameraCalibration& calibration, const std::string& compression = "none");
   ~BagWriter();
   BagWriter(const BagWriter&) = delete;
   BagWriter& operator=(const BagWriter&) = delete;

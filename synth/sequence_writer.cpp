@@ -198,7 +198,8 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   if (n_frames < 1) throw InputError("--frames must be at least 1");
 
   // The reuse key: everything that changes the output.
-  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " + std::to_string(o.bag) + " " +
+  std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " + std::to_string(o.bag) +
+                         (o.bag && o.bag_compression != "none" ? o.bag_compression : "") + " " +
                          std::to_string(scene.render.spp) + " " +
                          std::to_string(scene.render.seed) + " " + std::to_string(fps) + " " +
                          std::to_string(o.start_s) + " " + std::to_string(end) + " " + std::to_string(n_frames) + " " +
@@ -247,7 +248,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   uint64_t rays = 0;
   {
     std::unique_ptr<BagWriter> bag;
-    if (o.bag) bag = std::make_unique<BagWriter>((tmp / "sequence.bag").string(), calib);
+    if (o.bag) bag = std::make_unique<BagWriter>((tmp / "sequence.bag").string(), calib, o.bag_compression);
     FrameWriter writer(o.png_level);
     Progress progress("render " + scene.name, static_cast<size_t>(n_frames), o.quiet);
     for (int f = 0; f < n_frames; ++f) {
@@ -305,6 +306,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   j["stamp_convention"] = "exposure midpoint of the centre image row";
   j["stamp_offset_s"] = kStampEpoch;  // stamp = trajectory time + offset
   j["bag"] = o.bag;
+  if (o.bag) j["bag_compression"] = o.bag_compression;
   j["timings"] = {{"wall_s", summary.seconds},         {"render_fps", summary.render_fps},
                   {"trace_thread_s", trace},           {"shade_thread_s", shade},
                   {"sensor_thread_s", sensor},         {"png_encode_s", summary.encode_s},

@@ -32,6 +32,7 @@ struct RenderSequenceOptions {
   bool quiet = false;
   bool force = false;              // re-render even if the folder is up to date
   bool bag = false;                // also write sequence.bag (ROS1)
+  std::string bag_compression = "none";  // its chunks': none, bz2, lz4
 };
 
 struct RenderSummary {

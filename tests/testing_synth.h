@@ -9,6 +9,6 @@ namespace mhslam::testing {
 
 // Renders `frames` frames (1 spp, quiet) of scenes/marker_wall_small.yaml into
 // tmp/seq, with sequence.bag when `bag`; returns the folder.
-std::string RenderSmallSequence(const TempDir& tmp, int frames, bool bag = false);
+std::string RenderSmallSequence(const TempDir& tmp, int frames, bool bag = false, const std::string& bag_compression = "none");
 
 }  // namespace mhslam::testing
