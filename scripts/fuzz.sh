@@ -23,7 +23,7 @@ bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli >/dev/null
 cmake --build build -j"$jobs" --target mhslam >/dev/null
 seeds=build-fuzz/seeds
-if [ ! -f "$seeds/done" ]; then
+if [ ! -f "$seeds/done-2" ]; then
   rm -rf "$seeds"
   mkdir -p "$seeds"/{trajectory,calibration,room_dictionary,map_file,map_ply,bag}
   build/apps/mhslam render scenes/marker_wall_small.yaml -o "$seeds/seq" --frames 12 --spp 1 --grey --quiet
@@ -34,7 +34,17 @@ if [ ! -f "$seeds/done" ]; then
   cp "$seeds/seq/groundtruth.txt" "$seeds/run/trajectory.txt" "$seeds/run/keyframes.txt" "$seeds/trajectory/"
   cp "$seeds/run/map.ply" "$seeds/map_ply/"
   cp "$seeds/seq1/sequence.bag" "$seeds/bag/"
-  touch "$seeds/done"
+  # the record reader's paths: compressed chunks, a bag cut short, one never indexed
+  for c in bz2 lz4; do
+    build/apps/mhslam render scenes/marker_wall_small.yaml -o "$seeds/seq1_$c" --frames 1 --spp 1 --grey \
+      --bag-compression "$c" --quiet
+    cp "$seeds/seq1_$c/sequence.bag" "$seeds/bag/sequence_$c.bag"
+  done
+  bytes=$(stat -c %s "$seeds/bag/sequence.bag")
+  head -c $((bytes * 2 / 3)) "$seeds/bag/sequence.bag" > "$seeds/bag/cut.bag"
+  lz4_bytes=$(stat -c %s "$seeds/bag/sequence_lz4.bag")
+  head -c $((lz4_bytes * 2 / 3)) "$seeds/bag/sequence_lz4.bag" > "$seeds/bag/cut_lz4.bag"
+  touch "$seeds/done-2"
 fi
 extra() {  # the seed folders of a target (the repository's and the shared data's, read in place)
   case "$1" in

@@ -15,6 +15,7 @@
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "eval/pose_error.h"
+#include "slam/marker_detector.h"
 #include "slam/run.h"
 #include "slam/sequence.h"
 #include "slam/sources.h"
@@ -359,6 +360,91 @@ TEST_F(Inputs, FaultsAreSkippedOrLostNeverACrash) {
   const double ate = Ate(t);
   RecordProperty("faults_ate", std::to_string(ate));
   EXPECT_LE(ate, 0.2);
+}
+
+// Half of the markers' views covered: each marker is hidden, behind a grey card over it
+// and its margin, in a fixed-seed half of the 0.5-second windows (markers come and go as
+// a person walking past, a door or a cart would hide them).
+class OccludingSource : public WrappedSource {
+ public:
+  explicit OccludingSource(std::unique_ptr<FrameSource> inner, const MarkerDetectorOptions& o)
+      : WrappedSource(std::move(inner)), detector_(o, calibration()) {}
+  bool Next(InputFrame* f) override {
+    if (!WrappedSource::Next(f)) return false;
+    const size_t window = n_++ / 15;
+    if (f->grey.empty()) return true;
+    for (const MarkerObservation& m : detector_.Detect(f->grey)) {
+      ++seen_;
+      uint32_t h = static_cast<uint32_t>(m.id) * 2654435761u ^ static_cast<uint32_t>(window) * 40503u;
+      h ^= h >> 15;
+      h *= 2246822519u;
+      h ^= h >> 13;
+      if (h & 1u) continue;
+      ++hidden_;
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+      for (const auto& c : m.corners_px) centre += c / 4.0;
+      std::vector<cv::Point> card;
+      for (const auto& c : m.corners_px) {
+        const Eigen::Vector2d p = centre + 1.7 * (c - centre);  // the marker and its white margin
+        card.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+      }
+      cv::fillConvexPoly(f->grey, card, cv::Scalar(128));
+    }
+    return true;
+  }
+  size_t seen() const { return seen_; }
+  size_t hidden() const { return hidden_; }
+
+ private:
+  MarkerDetector detector_;
+  size_t n_ = 0, seen_ = 0, hidden_ = 0;
+};
+
+TEST_F(Inputs, HalfTheMarkersOccludedTracksWithBoundedError) {
+  const auto rooms = ReadRoomDictionary(*seq_ + "/rooms.yaml");
+  MarkerDetectorOptions mo;
+  mo.dictionary = rooms.dictionary;
+  mo.marker_size = rooms.marker_size;
+  OccludingSource src(OpenInput(*seq_), mo);
+  const RunSummary s = Run(&src, tmp_->File("occluded"));
+  EXPECT_EQ(s.frames, static_cast<size_t>(kFrames));
+  // about half of the marker views were covered
+  ASSERT_GT(src.seen(), 100u);
+  EXPECT_NEAR(static_cast<double>(src.hidden()) / src.seen(), 0.5, 0.15) << src.hidden() << " of " << src.seen();
+  const auto stats = nlohmann::json::parse(ReadFile(tmp_->File("occluded/stats.json")));
+  EXPECT_TRUE(stats["complete"].get<bool>());
+  const Trajectory t = ReadTrajectory(tmp_->File("occluded/trajectory.txt"));
+  // Measured (1 spp, a wall where markers are nearly all there is to track): 78 of 120
+  // frames tracked, ATE 0.22 m (114 and 0.09 m with every marker in view). Frames are
+  // lost where only markers never placed while tracking are in view: nothing places
+  // them (a new map, merged later, would). One frame right after a short loss takes a
+  // small head-on marker's flipped solution, whose error ratio (0.05 vs 0.39 px) passed
+  // as unambiguous: 1.4 m off. Gating such views by the reachable poses removes it here
+  // but costs the corridor its marker corrections after drift (ci ATE 0.23 -> 1.2 m).
+  RecordProperty("occluded_tracked", std::to_string(t.size()));
+  EXPECT_GE(t.size(), static_cast<size_t>(0.6 * kFrames));
+  const double ate = Ate(t);
+  RecordProperty("occluded_ate", std::to_string(ate));
+  EXPECT_LE(ate, 0.3);
+}
+
+// A bag cut short runs on its intact frames, and the run says where the bag stopped.
+TEST_F(Inputs, CutBagRunsOnItsIntactFramesAndSaysWhereItStopped) {
+  const std::string bytes = ReadFile(*seq_ + "/sequence.bag");
+  const std::string cut = tmp_->Write("cut.bag", bytes.substr(0, bytes.size() * 6 / 10));
+  InputOptions io;
+  io.rooms = *seq_ + "/rooms.yaml";
+  auto src = OpenInput(cut, io);
+  EXPECT_GT(src->size(), static_cast<size_t>(kFrames / 2));
+  EXPECT_LT(src->size(), static_cast<size_t>(kFrames * 6 / 10 + 1));
+  const RunSummary s = Run(src.get(), tmp_->File("cut"));
+  EXPECT_EQ(s.frames, src->size());
+  EXPECT_THAT(s.stopped, ::testing::HasSubstr("cut short"));
+  const auto stats = nlohmann::json::parse(ReadFile(tmp_->File("cut/stats.json")));
+  EXPECT_THAT(stats["stopped"].get<std::string>(), ::testing::HasSubstr("damaged"));
+  const Trajectory t = ReadTrajectory(tmp_->File("cut/trajectory.txt"));
+  EXPECT_GE(t.size(), static_cast<size_t>(0.9 * s.frames));
+  EXPECT_LE(Ate(t), 0.05 * ReadTrajectory(*seq_ + "/groundtruth.txt").PathLength());
 }
 
 }  // namespace

@@ -19,6 +19,7 @@ class WrappedSource : public slam::FrameSource {
   const std::optional<slam::RoomDictionary>& rooms() const override { return inner_->rooms(); }
   std::string name() const override { return inner_->name(); }
   std::string kind() const override { return inner_->kind(); }
+  std::string stopped() const override { return inner_->stopped(); }
 
  private:
   std::unique_ptr<slam::FrameSource> inner_;
