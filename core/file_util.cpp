@@ -46,7 +46,8 @@ void WriteFileAtomic(const std::string& path, std::string_view content) {
   {
     FilePtr f(std::fopen(tmp.c_str(), "wb"));
     if (!f) throw InputError(path, 0, std::string("cannot open for writing: ") + std::strerror(errno));
-    const bool ok = std::fwrite(content.data(), 1, content.size(), f.get()) == content.size() &&
+    // (an empty view's data() may be null, which fwrite must not get)
+    const bool ok = (content.empty() || std::fwrite(content.data(), 1, content.size(), f.get()) == content.size()) &&
                     std::fflush(f.get()) == 0;
     if (!ok) {
       const int err = errno;

@@ -7,7 +7,7 @@ set -euo pipefail
 
 PACKAGES=(
   # toolchain and test/bench frameworks
-  build-essential cmake pkg-config clang
+  build-essential cmake pkg-config clang ccache
   libgtest-dev libgmock-dev libbenchmark-dev
   # core libraries
   libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
