@@ -156,19 +156,21 @@ bool BagRecordReader::Next(BagRecordMessage* message) {
   while (true) {
     while (chunk_pos_ < chunk_.size()) {
       const uint64_t at = chunk_pos_;
-      const std::string where = "byte " + std::to_string(at) + " of chunk " + std::to_string(chunks_) + " (file byte " +
-                                std::to_string(chunk_at_) + ")";
+      const auto where = [&] {
+        return "byte " + std::to_string(at) + " of chunk " + std::to_string(chunks_) + " (file byte " +
+               std::to_string(chunk_at_) + ")";
+      };
       uint32_t header_len = 0, data_len = 0;
-      if (chunk_.size() - at < 4) return Stop("a record cut short at " + where), false;
+      if (chunk_.size() - at < 4) return Stop("a record cut short at " + where()), false;
       std::memcpy(&header_len, chunk_.data() + at, 4);
       if (header_len > chunk_.size() - at - 4 || chunk_.size() - at - 4 - header_len < 4) {
-        return Stop("a record cut short or corrupt at " + where), false;
+        return Stop("a record cut short or corrupt at " + where()), false;
       }
       Fields fields;
-      if (!ParseFields(chunk_.substr(at + 4, header_len), &fields)) return Stop("a corrupt record header at " + where), false;
+      if (!ParseFields(chunk_.substr(at + 4, header_len), &fields)) return Stop("a corrupt record header at " + where()), false;
       std::memcpy(&data_len, chunk_.data() + at + 4 + header_len, 4);
       const uint64_t data_at = at + 8 + header_len;
-      if (data_len > chunk_.size() - data_at) return Stop("a record cut short or corrupt at " + where), false;
+      if (data_len > chunk_.size() - data_at) return Stop("a record cut short or corrupt at " + where()), false;
       chunk_pos_ = data_at + data_len;
       const int op = OpOf(fields);
       const auto conn = FieldAs<uint32_t>(fields, "conn");
@@ -179,11 +181,11 @@ bool BagRecordReader::Next(BagRecordMessage* message) {
       } else if (op == kMessageData) {
         const auto time = FieldAs<uint64_t>(fields, "time");
         const auto it = conn ? connections_.find(*conn) : connections_.end();
-        if (!time || it == connections_.end()) return Stop("a message of no known connection at " + where), false;
+        if (!time || it == connections_.end()) return Stop("a message of no known connection at " + where()), false;
         message->topic = it->second.topic;
         message->type = it->second.type;
         message->time = static_cast<double>(*time & 0xffffffffu) + static_cast<double>(*time >> 32) * 1e-9;
-        message->data = chunk_.substr(data_at, data_len);
+        message->data = std::string_view(chunk_).substr(data_at, data_len);
         ++messages_;
         return true;
       }

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace mhslam::slam {
@@ -30,7 +31,7 @@ BagScan ScanBagRecords(const std::string& path);
 struct BagRecordMessage {
   std::string topic, type;
   double time = 0.0;  // bag (receive) time, seconds
-  std::string data;   // the serialized message
+  std::string_view data;  // the serialized message, in the reader's chunk: valid until its next Next()
 };
 
 class BagRecordReader {

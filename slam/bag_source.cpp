@@ -130,7 +130,9 @@ class Messages {
     if (!records_) return it_->instantiate<T>();
     if (raw_.type != ros::message_traits::datatype<T>()) return nullptr;
     auto m = boost::make_shared<T>();
-    ros::serialization::IStream stream(reinterpret_cast<uint8_t*>(raw_.data.data()), static_cast<uint32_t>(raw_.data.size()));
+    // (IStream takes a mutable pointer; deserialising only reads)
+    ros::serialization::IStream stream(reinterpret_cast<uint8_t*>(const_cast<char*>(raw_.data.data())),
+                                       static_cast<uint32_t>(raw_.data.size()));
     ros::serialization::deserialize(stream, *m);
     return m;
   }
