@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/SVD>
+
 namespace mhslam::slam {
 namespace {
 
@@ -42,6 +44,15 @@ Pose3 ExpSE3(const Vector6d& delta) {
   T.linear() = ExpSO3(phi);
   T.translation() = LeftJacobian(phi) * delta.head<3>();
   return T;
+}
+
+Pose3 Orthonormalised(const Pose3& T) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(T.linear(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
+  Pose3 out = T;
+  out.linear() = svd.matrixU() * D * svd.matrixV().transpose();
+  return out;
 }
 
 Vector6d LogSE3(const Pose3& T) {

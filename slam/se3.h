@@ -24,6 +24,13 @@ Eigen::Vector3d LogSO3(const Eigen::Matrix3d& R);
 Pose3 ExpSE3(const Vector6d& delta);
 Vector6d LogSE3(const Pose3& T);
 
+// T with its rotation replaced by the nearest rotation matrix (polar decomposition).
+// A product of poses drifts off SO(3) by rounding, and the motion model feeds its own
+// output back (velocity = T_k T_{k-1}^-1, prediction = velocity T_k, each inverse a
+// transpose that assumes an exact rotation): the error grows by 1 + sqrt(2) a frame,
+// from 1e-16 to 8 % within 40 frames, unless the poses are projected back.
+Pose3 Orthonormalised(const Pose3& T);
+
 // Pose stored in 7 doubles (tx ty tz qx qy qz qw), the layout of the optimisers'
 // parameter blocks.
 void PoseToParams(const Pose3& T, double* p);

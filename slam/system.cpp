@@ -1515,6 +1515,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     s.results.push_back(r);
     return s.results.back();
   }
+  T = Orthonormalised(T);
   s.state = r.state = TrackState::kTracking;
   if (!continuous) s.lost_since_kf = true;
   // A lost stretch breaks the motion model.
@@ -1524,7 +1525,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       const Eigen::Vector3d v = (T.inverse().translation() - s.last_T_c_w.inverse().translation()) / dt;
       s.world_velocity = 0.8 * s.world_velocity + 0.2 * v;
     }
-    s.velocity = T * s.last_T_c_w.inverse();
+    s.velocity = Orthonormalised(T * s.last_T_c_w.inverse());
   } else {
     s.velocity.reset();
   }

@@ -175,6 +175,46 @@ TEST(Se3, ExpLogRoundTripAndManifoldMinusInvertsPlus) {
   EXPECT_THAT(Eigen::Map<Vector6d>(back), IsNearMatrix(d, 1e-12));
 }
 
+// The nearest rotation to R0 (I + eps S), S symmetric, is R0 (polar decomposition).
+TEST(Se3, OrthonormalisedIsTheNearestRotation) {
+  const Pose3 T0 = SomePose(0.3, -0.7, 1.1);
+  Eigen::Matrix3d S;
+  S << 0.5, 0.2, -0.1, 0.2, -0.3, 0.4, -0.1, 0.4, 0.8;
+  Pose3 bent = T0;
+  bent.linear() = T0.linear() * (Eigen::Matrix3d::Identity() + 0.05 * S);
+  const Pose3 T = Orthonormalised(bent);
+  EXPECT_THAT(T.linear(), IsNearMatrix(T0.linear(), 1e-12));
+  EXPECT_THAT(T.translation(), IsNearMatrix(T0.translation(), 0.0));
+  EXPECT_NEAR(T.linear().determinant(), 1.0, 1e-12);
+}
+
+// The motion model feeds its output back: velocity V = T_k T_{k-1}^-1 and prediction
+// V T_k, each inverse a transpose. Off SO(3) by rounding alone (here a float cast a
+// frame), the poses leave it at 1 + sqrt(2) a frame unless they are projected back.
+TEST(Se3, MotionModelStaysOnSo3WhenOrthonormalised) {
+  for (const bool project : {false, true}) {
+    const Pose3 step = ExpSE3((Vector6d() << 0.02, 0.0, 0.05, 0.004, 0.01, -0.002).finished());
+    Pose3 prev = SomePose(0.1, 0.2, 0.3), cur = step * prev;
+    double off = 0.0;
+    for (int k = 0; k < 60; ++k) {
+      Pose3 V = cur * prev.inverse();
+      if (project) V = Orthonormalised(V);
+      Pose3 next = V * cur;
+      next.linear() = next.linear().cast<float>().cast<double>();  // rounding, as a tracker's would
+      if (project) next = Orthonormalised(next);
+      prev = cur;
+      cur = next;
+      off = (cur.linear().transpose() * cur.linear() - Eigen::Matrix3d::Identity()).norm();
+    }
+    RecordProperty(project ? "off_so3_projected" : "off_so3_unprojected", std::to_string(off));
+    if (project) {
+      EXPECT_LT(off, 1e-12);
+    } else {
+      EXPECT_GT(off, 1e-3);  // what the projection is there for
+    }
+  }
+}
+
 TEST(OptimizePose, RecoversAKnownPoseWithOutliers) {
   const CameraCalibration calib;
   const PinholeCamera cam(calib);
