@@ -77,6 +77,9 @@ void SlamOptions::Check() const {
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   walls.Check();
   room_layer.Check();
+  if (!(new_point_min_depth_ratio >= 0.0 && new_point_min_depth_ratio < 1.0)) {
+    throw InputError("new_point_min_depth_ratio must be in [0, 1)");
+  }
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }
@@ -933,6 +936,18 @@ struct System::Impl {
     return z.empty() ? 3.0 : Median(z);
   }
 
+  // The 5th percentile depth of the points a keyframe sees (0 with fewer than 20).
+  double NearDepth(const KeyFrame& kf) const {
+    std::vector<double> z;
+    for (int p : kf.point_of) {
+      if (p >= 0 && !map.point(p).bad) z.push_back((kf.T_c_w * map.point(p).position).z());
+    }
+    if (z.size() < 20) return 0.0;
+    const auto k = z.begin() + static_cast<long>(z.size() / 20);
+    std::nth_element(z.begin(), k, z.end());
+    return *k;
+  }
+
   bool Triangulate(const KeyFrame& k1, int i1, const KeyFrame& k2, int i2, Eigen::Vector3d* X) const {
     const Eigen::Vector3d b1 = cam.Bearing(k1.features.points[static_cast<size_t>(i1)]);
     const Eigen::Vector3d b2 = cam.Bearing(k2.features.points[static_cast<size_t>(i2)]);
@@ -969,10 +984,12 @@ struct System::Impl {
     KeyFrame& k1 = map.keyframe(kf_id);
     const Eigen::Matrix3d Kinv = calib.K().inverse();
     const Eigen::Vector3d O1 = k1.Centre();
+    const double near1 = opt.new_point_min_depth_ratio * NearDepth(k1);
     for (int nb : TriangulationNeighbours(k1)) {
       KeyFrame& k2 = map.keyframe(nb);
       const double baseline = (k2.Centre() - O1).norm();
       if (baseline / MedianDepth(k2) < 0.01) continue;
+      const double near2 = opt.new_point_min_depth_ratio * NearDepth(k2);
       const Pose3 T21 = k2.T_c_w * k1.T_c_w.inverse();
       const Eigen::Matrix3d F21 = Kinv.transpose() * Skew(T21.translation()) * T21.linear() * Kinv;
       std::vector<int> un2;
@@ -1006,6 +1023,7 @@ struct System::Impl {
         if (i < 0 || k1.point_of[static_cast<size_t>(i)] >= 0) continue;
         Eigen::Vector3d X;
         if (!Triangulate(k1, i, k2, static_cast<int>(j), &X)) continue;
+        if ((k1.T_c_w * X).z() < near1 || (k2.T_c_w * X).z() < near2) continue;
         MapPoint& mp = map.AddPoint(X);
         mp.first_keyframe = kf_id;
         map.AddObservation(mp.id, kf_id, i);

@@ -60,6 +60,12 @@ struct SlamOptions {
   int spatial_neighbours = 10;         // keyframes added to the local map by position and view
   double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
+  // A new point nearer a keyframe than this share of the nearest of the points it
+  // already sees (their 5th percentile depth) is not created: a keyframe placed on few
+  // matches triangulates its neighbours' keypoints into a layer in front of the camera
+  // (corridor_small, a turn at the end wall 1 m away: points at 0.1-0.35 m), and the
+  // layer, moving with each keyframe, then holds the pose still while the camera walks.
+  double new_point_min_depth_ratio = 0.5;
   LocalBaOptions ba;
   bool global_ba = true;  // GlobalOptimise does something (off: the local adjustments only)
   // Semantic mode: a wall or room re-visited optimises the whole map. Off by default:
