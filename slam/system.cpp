@@ -1448,7 +1448,16 @@ LocalBaStats System::GlobalOptimise() {
   if (!m.opt.global_ba || m.map.num_keyframes() < 2) return {};
   if (m.opt.semantic) UpdateWalls(&m.map, m.opt.rooms, m.opt.walls);
   if (m.ba_options.rooms) UpdateRooms(&m.map, *m.opt.rooms, m.opt.room_layer);
-  return GlobalBundleAdjustment(&m.map, m.cam, m.pyramid, m.ba_options);
+  LocalBaStats stats = GlobalBundleAdjustment(&m.map, m.cam, m.pyramid, m.ba_options);
+  // The whole map refined, walls split while it had drifted may agree again (corridor_small:
+  // two pairs 25 cm apart before, 2-4 cm after): merged, the map is adjusted once more.
+  if (m.opt.semantic && !stats.rejected && UpdateWalls(&m.map, m.opt.rooms, m.opt.walls) > 0) {
+    if (m.ba_options.rooms) UpdateRooms(&m.map, *m.opt.rooms, m.opt.room_layer);
+    const double first_s = stats.seconds;
+    stats = GlobalBundleAdjustment(&m.map, m.cam, m.pyramid, m.ba_options);
+    stats.seconds += first_s;
+  }
+  return stats;
 }
 
 void System::LoadMap(Map map) {

@@ -23,6 +23,52 @@ bool Agrees(const MapWall& w, const MapMarker& m, double angle_deg, double offse
          std::abs(w.normal.dot(m.T_w_m.translation()) + w.d) <= offset_m;
 }
 
+bool Near(const Map& map, const MapWall& a, const MapWall& b, double max_gap_m) {
+  for (int i : a.markers) {
+    for (int j : b.markers) {
+      const MapMarker *mi = map.FindMarker(i), *mj = map.FindMarker(j);
+      if (mi && mj && (mi->T_w_m.translation() - mj->T_w_m.translation()).norm() <= max_gap_m) return true;
+    }
+  }
+  return false;
+}
+
+// Walls that agree now that their markers were refined become one (a marker placed
+// while the map had drifted started a wall of its own beside its true one; corridor_small:
+// two pairs 2-3 cm apart): two walls of the same room (without a dictionary, with
+// markers within max_gap_m) merge when the markers of each would join the other (the
+// joining thresholds). The lower id keeps the wall, refitted to all the markers.
+int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {
+  std::vector<MapWall>& walls = map->walls();
+  int merged = 0;
+  for (bool again = true; again;) {
+    again = false;
+    for (size_t i = 0; i < walls.size() && !again; ++i) {
+      for (size_t j = i + 1; j < walls.size() && !again; ++j) {
+        MapWall& a = walls[i];
+        MapWall& b = walls[j];
+        if (a.markers.empty() || b.markers.empty()) continue;
+        if (have_rooms ? a.room != b.room : !Near(*map, a, b, o.max_gap_m)) continue;
+        if (a.normal.dot(b.normal) < std::cos(o.max_angle_deg * M_PI / 180.0)) continue;
+        auto agree = [&](const MapWall& w, const MapWall& with) {
+          return std::all_of(w.markers.begin(), w.markers.end(), [&](int id) {
+            const MapMarker* m = map->FindMarker(id);
+            return m && m->valid && Agrees(with, *m, o.max_angle_deg, o.max_offset_m);
+          });
+        };
+        if (!agree(a, b) || !agree(b, a)) continue;
+        a.markers.insert(a.markers.end(), b.markers.begin(), b.markers.end());
+        std::sort(a.markers.begin(), a.markers.end());
+        FitWall(*map, &a);
+        b.markers.clear();
+        ++merged;
+        again = true;
+      }
+    }
+  }
+  return merged;
+}
+
 }  // namespace
 
 void WallOptions::Check() const {
@@ -136,6 +182,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
     FitWall(*map, best);
     ++changed;
   }
+  changed += MergeWalls(map, rooms.has_value(), o);
   return changed;
 }
 

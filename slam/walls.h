@@ -6,8 +6,9 @@
 // otherwise it starts a new wall. A wall's plane starts as the fit to its markers
 // (mean normal, mean offset) and is then refined by the bundle adjustment through the
 // marker-to-wall factors. A marker that no longer agrees with its wall after the
-// markers were refined (twice the thresholds) leaves it and is placed again. Only
-// markers seen well enough join walls (WallOptions::min_side_px).
+// markers were refined (twice the thresholds) leaves it and is placed again, and two
+// walls that now agree (the plane fitted to both within the thresholds of each of their
+// markers) become one. Only markers seen well enough join walls (WallOptions::min_side_px).
 #pragma once
 
 #include <optional>
@@ -35,8 +36,8 @@ struct WallOptions {
   void Check() const;  // throws InputError
 };
 
-// Assigns the valid markers that have no wall yet (and re-places those that drifted
-// off theirs). Returns the number of walls whose membership changed.
+// Assigns the valid markers that have no wall yet (re-places those that drifted off
+// theirs, merges walls that agree). Returns the number of walls whose membership changed.
 int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const WallOptions& options);
 
 // Map points on the walls (paper III-B): a good point within max_distance_m of a

@@ -217,6 +217,59 @@ TEST(Rooms, FormFromTheDictionaryOnceOppositeWallsAreMapped) {
   EXPECT_NEAR(map.rooms()[1].centre.x(), 2.01, 1e-12);
 }
 
+// A marker placed while the map had drifted (15 cm off its wall) starts a wall of its
+// own; once the adjustment has brought it back, the two walls are one again, and the
+// room's side with them. Walls that only look alike stay apart: parallel but 30 cm apart,
+// or of another room.
+TEST(Walls, WallsThatAgreeAfterRefinementMerge) {
+  const RoomDictionary dict = Dictionary();
+  Map map;
+  AddMarker(&map, 1, kNorth, {2.0, 1.0, 1.5});
+  AddMarker(&map, 2, Plane{kNorth.n, kNorth.d + 0.15}, {5.0, 1.0, 1.5});
+  AddMarker(&map, 3, kSouth, {3.0, -3.0, 1.1});
+  UpdateWalls(&map, dict, AnyView());
+  UpdateRooms(&map, dict, RoomOptions{});
+  ASSERT_NE(map.WallOfMarker(1), map.WallOfMarker(2));
+  ASSERT_EQ(map.rooms().size(), 1u);
+  EXPECT_EQ(map.rooms()[0].sides[0].size(), 2u);  // both north walls on one side
+  // the adjustment moves the marker and its wall
+  map.Marker(2, 0.17).T_w_m = MarkerOn(Plane{kNorth.n, kNorth.d + 0.02}, {5.0, 1.0, 1.5});
+  FitWall(map, &map.walls()[static_cast<size_t>(map.WallOfMarker(2))]);
+  EXPECT_EQ(UpdateWalls(&map, dict, AnyView()), 1);
+  EXPECT_EQ(map.WallOfMarker(1), map.WallOfMarker(2));
+  const MapWall& north = map.walls()[static_cast<size_t>(map.WallOfMarker(1))];
+  EXPECT_EQ(north.markers, (std::vector<int>{1, 2}));
+  EXPECT_NEAR(north.d, kNorth.d + 0.01, 1e-9);  // the fit to both
+  EXPECT_EQ(UpdateRooms(&map, dict, RoomOptions{}), 1);
+  EXPECT_EQ(map.rooms()[0].sides[0], std::vector<int>{north.id});
+  int non_empty = 0;
+  for (const MapWall& w : map.walls()) non_empty += w.markers.empty() ? 0 : 1;
+  EXPECT_EQ(non_empty, 2);
+
+  // 30 cm apart (a recess, a pillar): two walls
+  Map apart;
+  AddMarker(&apart, 1, kNorth, {2.0, 1.0, 1.5});
+  AddMarker(&apart, 2, Plane{kNorth.n, kNorth.d + 0.3}, {3.0, 1.3, 1.5});
+  UpdateWalls(&apart, std::nullopt, AnyView());
+  UpdateWalls(&apart, std::nullopt, AnyView());
+  EXPECT_NE(apart.WallOfMarker(1), apart.WallOfMarker(2));
+  // coplanar, but the dictionary puts them in different rooms: two walls
+  Map rooms;
+  AddMarker(&rooms, 1, kWest, {0.0, -3.0, 1.5});
+  AddMarker(&rooms, 10, kWest, {0.0, 0.5, 1.5});
+  UpdateWalls(&rooms, dict, AnyView());
+  EXPECT_NE(rooms.WallOfMarker(1), rooms.WallOfMarker(10));
+  // without a dictionary, coplanar markers beyond max_gap_m of each other stay apart
+  Map far;
+  AddMarker(&far, 1, kNorth, {0.0, 1.0, 1.5});
+  AddMarker(&far, 2, Plane{kNorth.n, kNorth.d + 0.15}, {3.0, 1.0, 1.5});
+  UpdateWalls(&far, std::nullopt, AnyView());
+  far.Marker(2, 0.17).T_w_m = MarkerOn(kNorth, {6.0, 1.0, 1.5});  // refined, and 6 m away
+  FitWall(far, &far.walls()[static_cast<size_t>(far.WallOfMarker(2))]);
+  UpdateWalls(&far, std::nullopt, AnyView());
+  EXPECT_NE(far.WallOfMarker(1), far.WallOfMarker(2));
+}
+
 TEST(Rooms, NoDictionaryNoRoomsAndBadOptionsAreErrors) {
   Map map;
   AddMarker(&map, 1, kNorth, {2.0, 1.0, 1.5});

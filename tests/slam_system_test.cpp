@@ -462,8 +462,11 @@ TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
   SemanticBounds b;
   b.min_walls = 2;
   b.margin = 1.0;
-  b.max_angle_deg = 2.5;
-  b.max_offset_m = 0.04;  // 3.7 cm measured (1 spp, at the true walls' centres, 12 m long)
+  // 2.8 deg, 4.1 cm measured (1 spp, at the true walls' centres, 12 m long): one plane
+  // for each 12 m wall of a map that bends a little along it (split into two walls
+  // each, as before walls merged, 1.9 deg and 3.4 cm, but precision 0.6)
+  b.max_angle_deg = 3.5;
+  b.max_offset_m = 0.05;
   b.rooms = 1;  // the corridor (two-wall); the office has one labelled wall
   ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);
 }
