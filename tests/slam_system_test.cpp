@@ -196,7 +196,8 @@ TEST(Se3, MotionModelStaysOnSo3WhenOrthonormalised) {
     const Pose3 step = ExpSE3((Vector6d() << 0.02, 0.0, 0.05, 0.004, 0.01, -0.002).finished());
     Pose3 prev = SomePose(0.1, 0.2, 0.3), cur = step * prev;
     double off = 0.0;
-    for (int k = 0; k < 60; ++k) {
+    int frames = 0;  // until 1e-3 off (unprojected, the growth is unbounded: stop there)
+    for (; frames < 60 && !(off > 1e-3); ++frames) {
       Pose3 V = cur * prev.inverse();
       if (project) V = Orthonormalised(V);
       Pose3 next = V * cur;
@@ -206,11 +207,12 @@ TEST(Se3, MotionModelStaysOnSo3WhenOrthonormalised) {
       cur = next;
       off = (cur.linear().transpose() * cur.linear() - Eigen::Matrix3d::Identity()).norm();
     }
-    RecordProperty(project ? "off_so3_projected" : "off_so3_unprojected", std::to_string(off));
+    RecordProperty(project ? "frames_projected" : "frames_to_1e-3_unprojected", std::to_string(frames));
     if (project) {
+      EXPECT_EQ(frames, 60);
       EXPECT_LT(off, 1e-12);
     } else {
-      EXPECT_GT(off, 1e-3);  // what the projection is there for
+      EXPECT_LT(frames, 40);  // what the projection is there for
     }
   }
 }
