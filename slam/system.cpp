@@ -925,11 +925,17 @@ struct System::Impl {
     recent_points.swap(keep);
   }
 
-  double MedianDepth(const KeyFrame& kf) const {
+  // Depths of the good points a keyframe sees.
+  std::vector<double> PointDepths(const KeyFrame& kf) const {
     std::vector<double> z;
     for (int p : kf.point_of) {
       if (p >= 0 && !map.point(p).bad) z.push_back((kf.T_c_w * map.point(p).position).z());
     }
+    return z;
+  }
+
+  double MedianDepth(const KeyFrame& kf) const {
+    std::vector<double> z = PointDepths(kf);
     if (z.empty()) {
       for (const auto& m : kf.features.markers) z.push_back(m.T_c_m[0].translation().z());
     }
@@ -938,10 +944,7 @@ struct System::Impl {
 
   // The 5th percentile depth of the points a keyframe sees (0 with fewer than 20).
   double NearDepth(const KeyFrame& kf) const {
-    std::vector<double> z;
-    for (int p : kf.point_of) {
-      if (p >= 0 && !map.point(p).bad) z.push_back((kf.T_c_w * map.point(p).position).z());
-    }
+    std::vector<double> z = PointDepths(kf);
     if (z.size() < 20) return 0.0;
     const auto k = z.begin() + static_cast<long>(z.size() / 20);
     std::nth_element(z.begin(), k, z.end());

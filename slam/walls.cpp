@@ -35,7 +35,7 @@ bool Near(const Map& map, const MapWall& a, const MapWall& b, double max_gap_m) 
 
 // Walls that agree now that their markers were refined become one (a marker placed
 // while the map had drifted started a wall of its own beside its true one; corridor_small:
-// two pairs 2-3 cm apart): two walls of the same room (without a dictionary, with
+// two pairs 25 cm apart then, 2-4 cm after the final optimisation): two walls of the same room (without a dictionary, with
 // markers within max_gap_m) merge when the markers of each would join the other (the
 // joining thresholds). The lower id keeps the wall, refitted to all the markers.
 int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {

@@ -7,8 +7,8 @@
 // (mean normal, mean offset) and is then refined by the bundle adjustment through the
 // marker-to-wall factors. A marker that no longer agrees with its wall after the
 // markers were refined (twice the thresholds) leaves it and is placed again, and two
-// walls that now agree (the plane fitted to both within the thresholds of each of their
-// markers) become one. Only markers seen well enough join walls (WallOptions::min_side_px).
+// walls that now agree (the markers of each would join the other) become one. Only
+// markers seen well enough join walls (WallOptions::min_side_px).
 #pragma once
 
 #include <optional>
