@@ -23,21 +23,27 @@ bool Agrees(const MapWall& w, const MapMarker& m, double angle_deg, double offse
          std::abs(w.normal.dot(m.T_w_m.translation()) + w.d) <= offset_m;
 }
 
+// Whether marker m is within max_gap_m of one of the wall's markers.
+bool NearMarker(const Map& map, const MapWall& w, const MapMarker& m, double max_gap_m) {
+  return std::any_of(w.markers.begin(), w.markers.end(), [&](int id) {
+    const MapMarker* other = map.FindMarker(id);
+    return other && (other->T_w_m.translation() - m.T_w_m.translation()).norm() <= max_gap_m;
+  });
+}
+
 bool Near(const Map& map, const MapWall& a, const MapWall& b, double max_gap_m) {
-  for (int i : a.markers) {
-    for (int j : b.markers) {
-      const MapMarker *mi = map.FindMarker(i), *mj = map.FindMarker(j);
-      if (mi && mj && (mi->T_w_m.translation() - mj->T_w_m.translation()).norm() <= max_gap_m) return true;
-    }
-  }
-  return false;
+  return std::any_of(a.markers.begin(), a.markers.end(), [&](int id) {
+    const MapMarker* m = map.FindMarker(id);
+    return m && NearMarker(map, b, *m, max_gap_m);
+  });
 }
 
 // Walls that agree now that their markers were refined become one (a marker placed
-// while the map had drifted started a wall of its own beside its true one; corridor_small:
-// two pairs 25 cm apart then, 2-4 cm after the final optimisation): two walls of the same room (without a dictionary, with
-// markers within max_gap_m) merge when the markers of each would join the other (the
-// joining thresholds). The lower id keeps the wall, refitted to all the markers.
+// while the map had drifted started a wall of its own beside its true one;
+// corridor_small: two pairs 25 cm apart then, 2-4 cm after the final optimisation):
+// two walls of the same room (without a dictionary, with markers within max_gap_m)
+// merge when the markers of each would join the other (the joining thresholds). The
+// lower id keeps the wall, refitted to all the markers.
 int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {
   std::vector<MapWall>& walls = map->walls();
   int merged = 0;
@@ -152,14 +158,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
       if (w.markers.empty()) continue;
       if (rooms && w.room != room) continue;  // the dictionary says which room a marker is in
       if (!Agrees(w, m, o.max_angle_deg, o.max_offset_m)) continue;
-      if (!rooms) {
-        bool near = false;
-        for (int other : w.markers) {
-          const MapMarker* om = map->FindMarker(other);
-          near = near || (om && (om->T_w_m.translation() - m.T_w_m.translation()).norm() <= o.max_gap_m);
-        }
-        if (!near) continue;
-      }
+      if (!rooms && !NearMarker(*map, w, m, o.max_gap_m)) continue;
       const double offset = std::abs(w.normal.dot(m.T_w_m.translation()) + w.d);
       if (offset < best_offset) {
         best_offset = offset;
