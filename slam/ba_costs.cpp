@@ -149,6 +149,19 @@ bool MarkerOnWallCost::Evaluate(double const* const* parameters, double* residua
   return true;
 }
 
+bool PointOnWallCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const double* X = parameters[0];
+  const double* n = parameters[1];
+  residuals[0] = (n[0] * X[0] + n[1] * X[1] + n[2] * X[2] + parameters[2][0]) * inv_s_;
+  if (!jacobians) return true;
+  for (int i = 0; i < 3; ++i) {
+    if (jacobians[0]) jacobians[0][i] = n[i] * inv_s_;
+    if (jacobians[1]) jacobians[1][i] = X[i] * inv_s_;
+  }
+  if (jacobians[2]) jacobians[2][0] = inv_s_;
+  return true;
+}
+
 namespace {
 
 template <typename T>

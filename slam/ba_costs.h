@@ -69,6 +69,18 @@ class MarkerOnWallCost : public ceres::SizedCostFunction<3, 7, 3, 1> {
   double inv_sa_, inv_sd_;
 };
 
+// Point-on-wall factor (optional, LocalBaOptions::point_on_wall): a map point assigned
+// to a wall lies on its plane: residual 1 = (n . X + d) / sigma.
+// Blocks: X (3), wall normal n (3, unit), wall d (1).
+class PointOnWallCost : public ceres::SizedCostFunction<1, 3, 3, 1> {
+ public:
+  explicit PointOnWallCost(double sigma_m) : inv_s_(1.0 / sigma_m) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double inv_s_;
+};
+
 // Wall-to-room factors (paper eqs. 4 and 6): the room node's centre eta is the centre
 // its walls give for the anchor c (core/room_geometry.h): residual 3 =
 // (eta - f(walls, c)) / sigma. Blocks: eta (3), then per wall its normal (3, unit) and

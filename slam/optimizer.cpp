@@ -313,6 +313,23 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
     }
   }
   stats.walls = static_cast<int>(walls.size());
+  // Point-on-wall factors: the adjustment's points on one of its walls (the rule of
+  // AssignPointsToWalls, over these walls, at the positions before the adjustment).
+  ceres::HuberLoss point_wall_loss(std::sqrt(options.point_wall_chi2));
+  std::map<int, ceres::ResidualBlockId> point_wall_residual;
+  if (options.point_on_wall && !walls.empty()) {
+    std::map<int, size_t> wall_index;
+    for (size_t i = 0; i < walls.size(); ++i) wall_index[walls[i]] = i;
+    for (int p : points) {
+      const int wid = WallOfPoint(*map, map->point(p).position, options.point_wall_max_distance_m,
+                                  options.point_wall_reach_m, &walls);
+      if (wid < 0) continue;
+      double* W = wall_params[wall_index.at(wid)];
+      point_wall_residual[p] = problem.AddResidualBlock(new PointOnWallCost(options.point_wall_sigma_m),
+                                                        &point_wall_loss, pt_params.at(p), W, W + 3);
+      ++stats.point_wall_factors;
+    }
+  }
   // The rooms: node, wall-to-room factors over one wall of each side, structure.
   std::map<int, double*> wall_block;
   for (size_t i = 0; i < walls.size(); ++i) wall_block[walls[i]] = wall_params[i];
@@ -405,6 +422,16 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
   }
   if (!outliers.empty()) {
     for (const auto& r : outliers) problem.RemoveResidualBlock(r.id);
+    // A point none of whose observations is left is not held by its wall alone (one
+    // residual for three unknowns).
+    if (!point_wall_residual.empty()) {
+      std::map<int, int> left;
+      for (const auto& r : point_residuals) ++left[r.point];
+      for (const auto& r : outliers) --left[r.point];
+      for (const auto& [p, id] : point_wall_residual) {
+        if (left[p] <= 0) problem.RemoveResidualBlock(id);
+      }
+    }
     ceres::Solve(sopts, &problem, &summary);
   }
 

@@ -54,6 +54,12 @@ struct LocalBaOptions {
   // factor bends the window instead (corridor_small: ATE 0.10 -> 1.5 m); long-range
   // wall constraints belong to a global optimisation.
   bool wall_outer_anchors = false;
+  // Point-on-wall factors for the adjustment's points on its walls (WallOptions).
+  bool point_on_wall = false;
+  double point_wall_sigma_m = 0.02;
+  double point_wall_max_distance_m = 0.05;
+  double point_wall_reach_m = 2.0;
+  double point_wall_chi2 = 3.841;  // Huber threshold (1 DoF)
   // Rooms (slam/rooms.h) all of whose walls are among the adjustment's join it: the
   // room node and its wall-to-room factors, and (room_structure) the parallel and
   // perpendicular wall factors.
@@ -74,7 +80,7 @@ struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
   int observations = 0, outliers_removed = 0;  // residual blocks of every kind; point ones removed
   int point_factors = 0, marker_factors = 0;   // reprojections
-  int walls = 0, wall_factors = 0;
+  int walls = 0, wall_factors = 0, point_wall_factors = 0;
   int rooms = 0, room_factors = 0, structure_factors = 0;
   bool rejected = false;  // the solution threw a keyframe far off: not applied
   double seconds = 0.0;

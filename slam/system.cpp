@@ -129,6 +129,10 @@ struct System::Impl {
     ba_options.wall_sigma_angle_deg = o.walls.sigma_angle_deg;
     ba_options.wall_sigma_offset_m = o.walls.sigma_offset_m;
     ba_options.wall_full_weight_side_px = o.walls.full_weight_side_px;
+    ba_options.point_on_wall = o.semantic && o.walls.point_on_wall;
+    ba_options.point_wall_sigma_m = o.walls.point_sigma_m;
+    ba_options.point_wall_max_distance_m = o.walls.point_max_distance_m;
+    ba_options.point_wall_reach_m = o.walls.point_max_reach_m;
     ba_options.rooms = o.semantic && o.rooms && o.room_layer.enabled;
     ba_options.room_sigma_centre_m = o.room_layer.sigma_centre_m;
     ba_options.room_centre_chi2 = o.room_layer.centre_chi2;

@@ -84,31 +84,45 @@ void WallOptions::Check() const {
   if (!(min_side_px >= 0.0) || !(full_weight_side_px > 0.0)) {
     throw InputError("wall min_side_px must be >= 0 and full_weight_side_px > 0");
   }
+  if (!(point_sigma_m > 0.0) || !(point_max_distance_m > 0.0) || !(point_max_reach_m > 0.0)) {
+    throw InputError("wall point_sigma_m, point_max_distance_m and point_max_reach_m must be > 0");
+  }
 }
 
 double WallSigmaScale(double full_weight_side_px, double best_side_px) {
   return best_side_px >= full_weight_side_px ? 1.0 : full_weight_side_px / std::max(best_side_px, 1.0);
 }
 
+int WallOfPoint(const Map& map, const Eigen::Vector3d& position, double max_distance_m, double max_reach_m,
+                const std::vector<int>* candidates) {
+  double best = max_distance_m;
+  int best_wall = -1;
+  auto consider = [&](const MapWall& w) {
+    if (w.markers.empty()) return;
+    const double signed_distance = w.normal.dot(position) + w.d;
+    if (std::abs(signed_distance) > best) return;
+    const Eigen::Vector3d on_plane = position - signed_distance * w.normal;
+    const bool reached = std::any_of(w.markers.begin(), w.markers.end(), [&](int id) {
+      const MapMarker* m = map.FindMarker(id);
+      return m && m->valid && (m->T_w_m.translation() - on_plane).norm() <= max_reach_m;
+    });
+    if (!reached) return;
+    best = std::abs(signed_distance);
+    best_wall = w.id;
+  };
+  if (candidates) {
+    for (int id : *candidates) consider(map.walls()[static_cast<size_t>(id)]);
+  } else {
+    for (const MapWall& w : map.walls()) consider(w);
+  }
+  return best_wall;
+}
+
 std::vector<int> AssignPointsToWalls(const Map& map, double max_distance_m, double max_reach_m) {
   std::vector<int> wall_of(static_cast<size_t>(map.num_points()), -1);
   for (int p = 0; p < map.num_points(); ++p) {
     const MapPoint& mp = map.point(p);
-    if (mp.bad) continue;
-    double best = max_distance_m;
-    for (const MapWall& w : map.walls()) {
-      if (w.markers.empty()) continue;
-      const double distance = std::abs(w.normal.dot(mp.position) + w.d);
-      if (distance > best) continue;
-      const Eigen::Vector3d on_plane = mp.position - (w.normal.dot(mp.position) + w.d) * w.normal;
-      const bool reached = std::any_of(w.markers.begin(), w.markers.end(), [&](int id) {
-        const MapMarker* m = map.FindMarker(id);
-        return m && m->valid && (m->T_w_m.translation() - on_plane).norm() <= max_reach_m;
-      });
-      if (!reached) continue;
-      best = distance;
-      wall_of[static_cast<size_t>(p)] = w.id;
-    }
+    if (!mp.bad) wall_of[static_cast<size_t>(p)] = WallOfPoint(map, mp.position, max_distance_m, max_reach_m);
   }
   return wall_of;
 }

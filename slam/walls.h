@@ -32,6 +32,14 @@ struct WallOptions {
   // one never seen as large as full_weight_side_px has its sigmas scaled up by
   // full_weight_side_px / side.
   double min_side_px = 25.0;
+  // Point-on-wall factors (off: an ablation, --point-plane): the map points within
+  // point_max_distance_m of a wall's plane and point_max_reach_m of one of its markers
+  // (AssignPointsToWalls, decided again at each adjustment) are tied to its plane,
+  // sigma point_sigma_m, Huber-robust.
+  bool point_on_wall = false;
+  double point_sigma_m = 0.02;
+  double point_max_distance_m = 0.05;
+  double point_max_reach_m = 2.0;
   double full_weight_side_px = 60.0;
   void Check() const;  // throws InputError
 };
@@ -45,6 +53,10 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
 // to it (the nearest plane when several qualify). Returns each point's wall id, -1 for
 // none, indexed by point id.
 std::vector<int> AssignPointsToWalls(const Map& map, double max_distance_m = 0.05, double max_reach_m = 2.0);
+// The same rule for one position, over the walls listed in `candidates` (all walls
+// when null): the id of the wall it belongs to, or -1.
+int WallOfPoint(const Map& map, const Eigen::Vector3d& position, double max_distance_m, double max_reach_m,
+                const std::vector<int>* candidates = nullptr);
 
 // The marker-to-wall factor's sigma scale for a marker seen at best this large (>= 1).
 double WallSigmaScale(double full_weight_side_px, double best_side_px);

@@ -15,6 +15,7 @@
 #include "slam/ba_costs.h"
 #include "slam/frame.h"
 #include "slam/map.h"
+#include "slam/optimizer.h"
 #include "slam/rooms.h"
 #include "slam/se3.h"
 #include "slam/walls.h"
@@ -268,6 +269,117 @@ TEST(Walls, WallsThatAgreeAfterRefinementMerge) {
   FitWall(far, &far.walls()[static_cast<size_t>(far.WallOfMarker(2))]);
   UpdateWalls(&far, std::nullopt, AnyView());
   EXPECT_NE(far.WallOfMarker(1), far.WallOfMarker(2));
+}
+
+TEST(WallCosts, PointOnWallJacobiansMatchNumeric) {
+  double X[3] = {0.4, 1.03, 1.7}, normal[3], d[1] = {1.0};
+  const Eigen::Vector3d n = Eigen::Vector3d(0.05, -1.0, 0.02).normalized();
+  std::copy(n.data(), n.data() + 3, normal);
+  const PointOnWallCost cost(0.02);
+  std::vector<double*> blocks{X, normal, d};
+  for (size_t b = 0; b < 3; ++b) {
+    EXPECT_THAT(AnalyticTangent(cost, blocks, b, false), IsNearMatrix(NumericJacobian(cost, blocks, b, false), 1e-6)) << b;
+  }
+  // the residual is the signed distance to the plane over sigma; zero on it
+  double r = 0.0;
+  cost.Evaluate(blocks.data(), &r, nullptr);
+  EXPECT_NEAR(r, (n.dot(Eigen::Vector3d(X[0], X[1], X[2])) + d[0]) / 0.02, 1e-12);
+  const Eigen::Vector3d on = Eigen::Vector3d(X[0], X[1], X[2]) - (r * 0.02) * n;
+  std::copy(on.data(), on.data() + 3, X);
+  cost.Evaluate(blocks.data(), &r, nullptr);
+  EXPECT_NEAR(r, 0.0, 1e-12);
+}
+
+// Points on the corridor's north wall (y = 1) seen from 2 m by three cameras 10 cm
+// apart (the first held), with 1 px noise: triangulated depth scatters by centimetres. The
+// point-on-wall factors put them back on the marker's wall; a point 30 cm in front of
+// it (a fitting on the wall) is not taken, and the run is the same without them
+// except for the points on the wall.
+TEST(Walls, PointOnWallFactorsHoldTheWallsPointsOnItsPlane) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  const ScalePyramid pyramid(8, 1.2);
+  auto run = [&](bool point_on_wall, LocalBaStats* stats) {
+    std::mt19937 rng(11);
+    std::normal_distribution<double> px(0.0, 1.0);
+    std::uniform_real_distribution<double> along(-1.0, 1.0), up(0.4, 2.2);
+    Map map;
+    std::vector<Pose3> T_c_w;
+    for (double x : {-0.1, 0.0, 0.1}) {
+      Pose3 T_w_c = Pose3::Identity();
+      T_w_c.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // camera z along world +y, image down = -z
+      T_w_c.translation() = Eigen::Vector3d(x, -1.0, 1.3);
+      KeyFrame& kf = map.AddKeyFrame();
+      kf.T_c_w = T_w_c.inverse();
+      T_c_w.push_back(kf.T_c_w);
+    }
+    // the marker: seen by every keyframe, corners exact
+    AddMarker(&map, 1, kNorth, {0.0, 1.0, 1.3});
+    MapMarker& marker = map.Marker(1, 0.17);
+    for (int k = 0; k < 3; ++k) {
+      MarkerObservation o;
+      o.id = 1;
+      const auto corners = MarkerCorners(0.17);
+      for (size_t c = 0; c < 4; ++c) o.corners_px[c] = o.corners_undistorted[c] = cam.Project(T_c_w[k] * (marker.T_w_m * corners[c]));
+      o.side_px = 50.0;
+      map.keyframe(k).features.markers.push_back(o);
+      marker.observations.push_back({k, 0});
+    }
+    // 60 points on the wall and 5 on a fitting 30 cm in front of it
+    std::vector<Eigen::Vector3d> truth;
+    for (int i = 0; i < 65; ++i) truth.emplace_back(along(rng), i < 60 ? 1.0 : 0.7, up(rng));
+    for (const Eigen::Vector3d& X : truth) {
+      // noisy views, and the start from them: the midpoint of the outer two rays' closest approach
+      std::vector<Eigen::Vector2d> uv;
+      for (int k = 0; k < 3; ++k) uv.push_back(cam.Project(T_c_w[k] * X) + Eigen::Vector2d(px(rng), px(rng)));
+      const double depth = (T_c_w[1] * X).z() * (1.0 + 0.01 * px(rng));
+      const Eigen::Vector3d ray((uv[1].x() - cam.cx) / cam.fx, (uv[1].y() - cam.cy) / cam.fy, 1.0);
+      MapPoint& mp = map.AddPoint(T_c_w[1].inverse() * (depth * ray));
+      for (int k = 0; k < 3; ++k) {
+        FrameFeatures& f = map.keyframe(k).features;
+        f.points.push_back(uv[static_cast<size_t>(k)]);
+        f.octave.push_back(0);
+        f.angle.push_back(0.0f);
+        f.descriptors.push_back({});
+        map.keyframe(k).point_of.push_back(mp.id);
+        mp.observations[k] = static_cast<int>(f.points.size()) - 1;
+      }
+    }
+    UpdateWalls(&map, std::nullopt, AnyView());
+    LocalBaOptions o;
+    o.walls = true;
+    o.point_on_wall = point_on_wall;
+    *stats = GlobalBundleAdjustment(&map, cam, pyramid, o);
+    std::vector<double> off;
+    for (int p = 0; p < 65; ++p) off.push_back(map.point(p).position.y() - truth[static_cast<size_t>(p)].y());
+    return off;
+  };
+  LocalBaStats without_stats, with_stats;
+  const std::vector<double> without = run(false, &without_stats), with = run(true, &with_stats);
+  EXPECT_EQ(without_stats.point_wall_factors, 0);
+  EXPECT_GE(with_stats.point_wall_factors, 55);  // the wall's points within 5 cm of its plane ...
+  EXPECT_LE(with_stats.point_wall_factors, 60);  // ... and not the fitting's
+  // How far the wall's points are off one plane (their spread about their mean offset:
+  // the free cameras may shift the whole structure, alike in both runs), and where the
+  // fitting is against them.
+  auto mean = [](const std::vector<double>& v, size_t from, size_t to) {
+    double s = 0.0;
+    for (size_t i = from; i < to; ++i) s += v[i];
+    return s / static_cast<double>(to - from);
+  };
+  auto spread = [&](const std::vector<double>& v) {
+    const double m = mean(v, 0, 60);
+    double s = 0.0;
+    for (size_t i = 0; i < 60; ++i) s += (v[i] - m) * (v[i] - m);
+    return std::sqrt(s / 60.0);
+  };
+  RecordProperty("wall_points_spread_mm_without", std::to_string(1e3 * spread(without)));
+  RecordProperty("wall_points_spread_mm_with", std::to_string(1e3 * spread(with)));
+  EXPECT_GT(spread(without), 0.01);                  // reprojection alone: centimetres off
+  // one plane, as far as the factor's sigma (2 cm) against the views' depth noise allows
+  // (fused, about 0.37 of it here)
+  EXPECT_LT(spread(with), 0.5 * spread(without));
+  EXPECT_NEAR(mean(with, 60, 65) - mean(with, 0, 60), mean(without, 60, 65) - mean(without, 0, 60), 0.01);
 }
 
 TEST(Rooms, NoDictionaryNoRoomsAndBadOptionsAreErrors) {

@@ -16,6 +16,7 @@ variants:
   semantic: {run: [--mode, semantic], about: "walls and rooms (marker-to-wall, wall-to-room and room-structure factors)"}
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
+  point_plane: {run: [--mode, semantic, --point-plane], about: "walls and rooms plus point-on-wall factors for the map points on the walls"}
 default_variants: [baseline, semantic]
 # The mean RMSE of the semantic runs over the baseline's, all scenes: -1.8 % at the
 # commit that set it (seq03 and seq04 weigh most).
@@ -32,10 +33,11 @@ scenes:
       semantic: {ate_rmse_m: 0.22, tracked_min: 0.9, vs_baseline: 0.0, wall_angle_median_deg: 2.5,
                  wall_offset_median_m: 0.05}
   # 0.106 m 80.9 % | semantic 0.103 m (-3 %), 3 walls 1.4 deg / 3.3 cm, the corridor's
-  # centre 2.6 cm | walls only 0.079 m | the paper's factors only 0.079 m
+  # centre 2.6 cm | walls only 0.079 m | the paper's factors only 0.079 m | + point-on-wall
+  # 0.087 m, walls 1.1 deg / 1.8 cm
   - name: corridor_small
     fps: 15
-    variants: [baseline, semantic, walls, rooms_eqs]
+    variants: [baseline, semantic, walls, rooms_eqs, point_plane]
     gates:
       baseline: {ate_rmse_m: 0.20, tracked_min: 0.7}
       semantic: {ate_rmse_m: 0.20, tracked_min: 0.7, vs_baseline: 0.12, wall_angle_median_deg: 3.0,
@@ -43,6 +45,8 @@ scenes:
                  room_recall_min: 1.0, room_centre_median_m: 0.05}
       walls: {ate_rmse_m: 0.15, wall_recall_min: 0.375, wall_precision_min: 1.0}
       rooms_eqs: {ate_rmse_m: 0.15, room_recall_min: 1.0, room_centre_median_m: 0.05}
+      point_plane: {ate_rmse_m: 0.17, wall_angle_median_deg: 2.5, wall_offset_median_m: 0.04,
+                    wall_recall_min: 0.375, wall_precision_min: 1.0}
   # 0.212 m 98.8 % | semantic 0.176 m (-17 %), 1 of 2 rooms
   - name: seq01
     fps: 15

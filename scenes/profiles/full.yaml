@@ -17,7 +17,8 @@ variants:
   semantic: {run: [--mode, semantic], about: "walls and rooms (marker-to-wall, wall-to-room and room-structure factors)"}
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
-default_variants: [baseline, semantic, walls, rooms_eqs]
+  point_plane: {run: [--mode, semantic, --point-plane], about: "walls and rooms plus point-on-wall factors for the map points on the walls"}
+default_variants: [baseline, semantic, walls, rooms_eqs, point_plane]
 overall_gates:                   # lower on the mean of the six (issue 6)
   semantic: {vs_baseline: 0.0}
 scenes:
