@@ -32,6 +32,7 @@ struct WallOptions {
   // one never seen as large as full_weight_side_px has its sigmas scaled up by
   // full_weight_side_px / side.
   double min_side_px = 25.0;
+  double full_weight_side_px = 60.0;
   // Point-on-wall factors (off: an ablation, --point-plane): the map points within
   // point_max_distance_m of a wall's plane and point_max_reach_m of one of its markers
   // (AssignPointsToWalls, decided again at each adjustment) are tied to its plane,
@@ -40,7 +41,6 @@ struct WallOptions {
   double point_sigma_m = 0.02;
   double point_max_distance_m = 0.05;
   double point_max_reach_m = 2.0;
-  double full_weight_side_px = 60.0;
   void Check() const;  // throws InputError
 };
 
