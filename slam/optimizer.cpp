@@ -313,26 +313,24 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
     }
   }
   stats.walls = static_cast<int>(walls.size());
+  std::map<int, double*> wall_block;  // wall id -> its normal (3) and d (1)
+  for (size_t i = 0; i < walls.size(); ++i) wall_block[walls[i]] = wall_params[i];
   // Point-on-wall factors: the adjustment's points on one of its walls (the rule of
   // AssignPointsToWalls, over these walls, at the positions before the adjustment).
   ceres::HuberLoss point_wall_loss(std::sqrt(options.point_wall_chi2));
   std::map<int, ceres::ResidualBlockId> point_wall_residual;
   if (options.point_on_wall && !walls.empty()) {
-    std::map<int, size_t> wall_index;
-    for (size_t i = 0; i < walls.size(); ++i) wall_index[walls[i]] = i;
     for (int p : points) {
       const int wid = WallOfPoint(*map, map->point(p).position, options.point_wall_max_distance_m,
                                   options.point_wall_reach_m, &walls);
       if (wid < 0) continue;
-      double* W = wall_params[wall_index.at(wid)];
+      double* W = wall_block.at(wid);
       point_wall_residual[p] = problem.AddResidualBlock(new PointOnWallCost(options.point_wall_sigma_m),
                                                         &point_wall_loss, pt_params.at(p), W, W + 3);
       ++stats.point_wall_factors;
     }
   }
   // The rooms: node, wall-to-room factors over one wall of each side, structure.
-  std::map<int, double*> wall_block;
-  for (size_t i = 0; i < walls.size(); ++i) wall_block[walls[i]] = wall_params[i];
   ceres::HuberLoss centre_loss(std::sqrt(options.room_centre_chi2));
   ceres::HuberLoss structure_loss(std::sqrt(options.room_structure_chi2));
   const double sigma_structure = options.room_sigma_structure_deg * M_PI / 180.0;
