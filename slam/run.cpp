@@ -321,6 +321,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"state", TrackStateName(r.state)},
                       {"keyframe", r.keyframe},
                       {"relocalised", r.relocalised},
+                      {"frame_to_frame", r.frame_to_frame},
                       {"keypoints", r.keypoints},
                       {"markers", r.markers_detected},
                       {"markers_used", r.markers_used},

@@ -75,6 +75,7 @@ void SlamOptions::Check() const {
   if (min_inliers < 6) throw InputError("min_inliers must be >= 6");
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
+  if (!(scale_min_parallax_deg > 0.0)) throw InputError("scale_min_parallax_deg must be > 0");
   walls.Check();
   room_layer.Check();
   if (!(new_point_min_depth_ratio >= 0.0 && new_point_min_depth_ratio < 1.0)) {
@@ -88,6 +89,10 @@ void SlamOptions::Check() const {
   }
   if (!(loop_max_correction_m > 0.0) || !(loop_max_correction_ratio >= 0.0) || !(loop_max_correction_deg > 0.0)) {
     throw InputError("loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0");
+  }
+  if (!(frame_to_frame_max_s >= 0.0) || frame_to_frame_min_inliers < 6 || !(frame_to_frame_radius_px > 0.0) ||
+      !(frame_to_frame_keyframe_s >= 0.0)) {
+    throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px > 0");
   }
 }
 
@@ -522,6 +527,108 @@ struct System::Impl {
     return best_inliers > 0;
   }
 
+  // The last tracked frame, for frame-to-frame tracking: its keypoints and the world
+  // points they were tracked on (map points, or the depth guesses of frame-to-frame
+  // tracking), if any.
+  struct PreviousFrame {
+    int index = -1;
+    FrameFeatures features;
+    Pose3 T_c_w;
+    std::vector<std::optional<Eigen::Vector3d>> X_w;
+  };
+  std::optional<PreviousFrame> prev_frame;
+  double frame_to_frame_since = -1.0;  // stamp of the first frame of the current run, or < 0
+
+  // SlamOptions::frame_to_frame. On success *X_of holds, for each keypoint of f, the
+  // world point it was tracked on (for the next frame).
+  bool TrackFrameToFrame(const FrameFeatures& f, const FeatureGrid& grid, int index, double stamp, Pose3* T_out,
+                         std::vector<std::optional<Eigen::Vector3d>>* X_of, FrameResult* r) {
+    if (!opt.frame_to_frame || !prev_frame || !velocity || prev_frame->index != index - 1) return false;
+    if (frame_to_frame_since >= 0.0 && stamp - frame_to_frame_since > opt.frame_to_frame_max_s) return false;
+    const PreviousFrame& pf = *prev_frame;
+    const Pose3 pred = *velocity * last_T_c_w;
+    std::vector<double> depths;
+    for (const auto& X : pf.X_w) {
+      if (X) depths.push_back((pf.T_c_w * *X).z());
+    }
+    const double guess_depth = depths.empty() ? MedianDepth(map.keyframe(last_kf)) : Median(depths);
+    const Pose3 T_w_prev = pf.T_c_w.inverse();
+    // the previous frame's keypoints projected by the prediction, matched by descriptor;
+    // each keypoint of this frame keeps its best match
+    std::vector<int> prev_of(f.size(), -1), dist_of(f.size(), 256);
+    std::vector<Eigen::Vector3d> X_prev(pf.features.size());
+    std::vector<int> cand;
+    for (size_t j = 0; j < pf.features.size(); ++j) {
+      X_prev[j] = pf.X_w[j] ? *pf.X_w[j] : T_w_prev * (cam.Bearing(pf.features.points[j]) * guess_depth);
+      const Eigen::Vector3d pc = pred * X_prev[j];
+      if (pc.z() < 0.05) continue;
+      const Eigen::Vector2d uv = cam.Project(pc);
+      if (!cam.Inside(uv)) continue;
+      const int oct = pf.features.octave[j];
+      grid.Query(f.points, uv.x(), uv.y(), opt.frame_to_frame_radius_px * pyramid.scale[static_cast<size_t>(oct)], &cand);
+      BestTwo b;
+      for (int i : cand) {
+        if (std::abs(f.octave[static_cast<size_t>(i)] - oct) > 1) continue;
+        b.Add(HammingDistance(pf.features.descriptors[j], f.descriptors[static_cast<size_t>(i)]), i);
+      }
+      if (!b.Passes(50, 0.8) || b.best >= dist_of[static_cast<size_t>(b.index)]) continue;
+      dist_of[static_cast<size_t>(b.index)] = b.best;
+      prev_of[static_cast<size_t>(b.index)] = static_cast<int>(j);
+    }
+    std::vector<PoseObservation> obs;
+    std::vector<int> kp_of;
+    for (size_t i = 0; i < f.size(); ++i) {
+      const int j = prev_of[i];
+      if (j < 0) continue;
+      const double w = pf.X_w[static_cast<size_t>(j)] ? 1.0 : 0.25;  // a guessed depth: sigma x 2
+      obs.push_back({X_prev[static_cast<size_t>(j)], f.points[i], w * pyramid.inv_sigma2[static_cast<size_t>(f.octave[i])],
+                     1.0, false});
+      kp_of.push_back(static_cast<int>(i));
+    }
+    if (static_cast<int>(obs.size()) < opt.frame_to_frame_min_inliers) return false;
+    Pose3 T = pred;
+    OptimizePose(cam, &obs, &T);
+    int inliers = 0;
+    X_of->assign(f.size(), std::nullopt);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      if (obs[k].outlier) continue;
+      ++inliers;
+      (*X_of)[static_cast<size_t>(kp_of[k])] = obs[k].X_w;
+    }
+    const Pose3 d = T * pred.inverse();
+    if (inliers < opt.frame_to_frame_min_inliers || d.translation().norm() > opt.max_track_deviation_m ||
+        RotationAngle(d.linear()) > opt.max_track_deviation_deg * M_PI / 180.0) {
+      return false;
+    }
+    r->frame_to_frame = true;
+    r->matches = static_cast<int>(obs.size());
+    r->inliers = inliers;
+    r->markers_used = 0;
+    *T_out = T;
+    return true;
+  }
+
+  // After a tracked frame: what frame-to-frame tracking of the next one starts from.
+  void KeepPreviousFrame(int index, const FrameFeatures& f, const Pose3& T_c_w, const std::vector<int>& matches,
+                         const std::vector<std::optional<Eigen::Vector3d>>& frame_to_frame_X, int keyframe) {
+    if (!opt.frame_to_frame) return;
+    PreviousFrame pf;
+    pf.index = index;
+    pf.features = f;
+    pf.T_c_w = T_c_w;
+    pf.X_w.assign(f.size(), std::nullopt);
+    for (size_t i = 0; i < f.size(); ++i) {
+      int p = i < matches.size() ? matches[i] : -1;
+      if (keyframe >= 0 && p < 0) p = map.keyframe(keyframe).point_of[i];  // triangulated by the mapping
+      if (p >= 0 && !map.point(p).bad) {
+        pf.X_w[i] = map.point(p).position;
+      } else if (i < frame_to_frame_X.size()) {
+        pf.X_w[i] = frame_to_frame_X[i];
+      }
+    }
+    prev_frame = std::move(pf);
+  }
+
   // Tracks a frame. The recent map (keypoints and the markers it holds) is tried
   // first, so that an old marker in view then closes a loop with the drift measured;
   // only if that fails may an old marker place the camera on its own (as it would
@@ -729,7 +836,10 @@ struct System::Impl {
     KeyFrame a, b;
     a.features = f1;
     b.features = f;
+    // The hypothesis with the most well-triangulated points wins if it clearly beats the
+    // others (ORB-SLAM's rule) and its points have the parallax to be trusted.
     int best_good = 0, second_good = 0;
+    double best_parallax = 0.0;
     std::vector<std::pair<int, Eigen::Vector3d>> best_points;
     Pose3 best_T;
     for (const Pose3& T21 : hyps) {
@@ -749,14 +859,16 @@ struct System::Impl {
       if (n > best_good) {
         second_good = best_good;
         best_good = n;
-        best_points = good;
+        best_points = std::move(good);
         best_T = T21;
-        if (Median(parallax) < opt.min_parallax_deg * M_PI / 180.0) best_good = -1;  // too little parallax
+        best_parallax = parallax.empty() ? 0.0 : Median(parallax);
       } else if (n > second_good) {
         second_good = n;
       }
     }
-    if (best_good < 50 || second_good > 0.7 * best_good) return false;
+    if (best_good < 50 || second_good > 0.7 * best_good || best_parallax < opt.min_parallax_deg * M_PI / 180.0) {
+      return false;
+    }
     // Scale: median depth 1 (or, re-starting a metric map, the distance walked).
     std::vector<double> depths;
     for (const auto& [k, X] : best_points) depths.push_back(X.z());
@@ -805,7 +917,7 @@ struct System::Impl {
     for (size_t c = 0; c < 4; ++c) {
       const Eigen::Vector3d b1 = cam.Bearing(m1.corners_undistorted[c]), b2 = cam.Bearing(m2.corners_undistorted[c]);
       const Eigen::Vector3d r1 = k1.T_c_w.linear().transpose() * b1, r2 = k2.T_c_w.linear().transpose() * b2;
-      if (r1.normalized().dot(r2.normalized()) > std::cos(5.0 * M_PI / 180.0)) return;  // not enough parallax yet
+      if (r1.normalized().dot(r2.normalized()) > std::cos(opt.scale_min_parallax_deg * M_PI / 180.0)) return;  // not yet
       if (!TriangulateDlt(k1.T_c_w, b1, k2.T_c_w, b2, &X[c])) return;
     }
     double side = 0.0;
@@ -829,6 +941,12 @@ struct System::Impl {
     for (FrameResult& fr : results) {
       fr.T_w_c.translation() *= s;
       fr.T_c_ref.translation() *= s;
+    }
+    if (prev_frame) {
+      prev_frame->T_c_w.translation() *= s;
+      for (auto& X : prev_frame->X_w) {
+        if (X) *X *= s;
+      }
     }
   }
 
@@ -1521,7 +1639,17 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   Pose3 T;
   std::vector<int> matches;
   const bool continuous = !s.results.empty() && s.results.back().state == TrackState::kTracking;
-  const bool ok = s.TrackFrame(features, grid, continuous, stamp, &T, &matches, &r);
+  bool ok = s.TrackFrame(features, grid, continuous, stamp, &T, &matches, &r);
+  std::vector<std::optional<Eigen::Vector3d>> frame_to_frame_X;
+  if (!ok && continuous && s.TrackFrameToFrame(features, grid, index, stamp, &T, &frame_to_frame_X, &r)) {
+    ok = true;
+    matches.assign(features.size(), -1);
+  }
+  if (!r.frame_to_frame) {
+    s.frame_to_frame_since = -1.0;
+  } else if (s.frame_to_frame_since < 0.0) {
+    s.frame_to_frame_since = stamp;
+  }
   const auto t1 = Clock::now();
   r.t_track_s = Seconds(t0, t1);
   if (!ok) {
@@ -1566,7 +1694,9 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   s.last_T_c_w = T;
   s.last_tracked_stamp = stamp;
   r.T_w_c = T.inverse();
-  if (s.NeedKeyFrame(features, T, r.inliers, stamp, index)) {
+  const bool need_keyframe = r.frame_to_frame ? stamp - s.last_kf_stamp >= s.opt.frame_to_frame_keyframe_s
+                                              : s.NeedKeyFrame(features, T, r.inliers, stamp, index);
+  if (need_keyframe) {
     s.CreateKeyFrame(features, index, stamp, T, matches);
     r.keyframe = true;
     s.LocalMapping(s.last_kf, &r);
@@ -1581,6 +1711,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   }
   r.reference_keyframe = s.ref_kf;
   r.T_c_ref = s.last_T_c_w * s.map.keyframe(s.ref_kf).T_c_w.inverse();
+  s.KeepPreviousFrame(index, features, s.last_T_c_w, matches, frame_to_frame_X, r.keyframe ? s.last_kf : -1);
   s.results.push_back(r);
   return s.results.back();
 }

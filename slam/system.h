@@ -35,7 +35,12 @@ struct SlamOptions {
   WallOptions walls;
   std::optional<RoomDictionary> rooms;  // which room each marker id is in (ids only)
   RoomOptions room_layer;               // rooms from the dictionary (slam/rooms.h)
-  double init_min_marker_side_px = 30.0;  // an initialising marker must be at least this big
+  // An initialising marker must be at least this big: the keyframes that follow the start
+  // are placed by its views, and their baseline sets the scale of the map. At 30 px (2.6 m
+  // for 0.17 m markers) its distance is good to about 4 cm against 10-15 cm of baseline,
+  // and the ci forms of seq03, seq05 and seq06 started at a half to a fourteenth of the
+  // metric scale (SE(3) ATE 1.6-3.4 m); at 45 px (1.8 m) 0.08-0.45 m.
+  double init_min_marker_side_px = 45.0;
   int reset_max_keyframes = 3;       // lost with a map this small: start over
   bool two_view_init = true;          // without an unambiguous marker, start from two views ...
   double two_view_delay_s = 3.0;      // ... once this long has passed without one
@@ -60,6 +65,13 @@ struct SlamOptions {
   int spatial_neighbours = 10;         // keyframes added to the local map by position and view
   double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
   double min_parallax_deg = 1.0;
+  // A map started from two views takes its scale from the first marker whose corners two
+  // keyframes see this far apart in angle (triangulated against the marker's size; at 3 deg and
+  // 0.3 px corner noise the side is good to about 2 %, and the bundle adjustment refines
+  // it with every marker view). Markers on a corridor's side walls are seen at 60-75 deg
+  // from their normal while the camera walks past (seq04: 4.3-4.9 deg between the first
+  // and last keyframes that see them).
+  double scale_min_parallax_deg = 3.0;
   // A new point nearer a keyframe than this share of the nearest of the points it
   // already sees (their 5th percentile depth) is not created: a keyframe placed on few
   // matches triangulates its neighbours' keypoints into a layer in front of the camera
@@ -111,6 +123,19 @@ struct SlamOptions {
   double bridge_max_extrapolation_s = 2.0;
   double bridge_correction_m = 3.0;
   double bridge_correction_deg = 45.0;
+  // Frame-to-frame tracking: when the map does not reach the view (a turn on the spot
+  // sweeps walls not mapped yet, which one camera cannot triangulate without moving),
+  // the previous frame's keypoints are matched into this frame, each at its map point
+  // or, if it had none, at the previous frame's median depth, and the pose is refined
+  // on them (the guessed ones with twice the pixel sigma). Keyframes every
+  // frame_to_frame_keyframe_s let the mapping triangulate the new view as parallax
+  // builds up (the camera is mounted ahead of the turning axis, so it moves on an arc),
+  // and tracking on map points takes over again. At most frame_to_frame_max_s in a row.
+  bool frame_to_frame = true;
+  double frame_to_frame_max_s = 2.0;
+  int frame_to_frame_min_inliers = 20;
+  double frame_to_frame_radius_px = 20.0;
+  double frame_to_frame_keyframe_s = 0.2;
   void Check() const;  // throws InputError
 };
 
@@ -139,6 +164,7 @@ struct FrameResult {
   bool keyframe = false;
   bool relocalised = false;         // tracking resumed here from keypoints
   bool segment_start = false;       // tracking re-started here in unmapped space (SlamOptions::bridge)
+  bool frame_to_frame = false;      // tracked on the previous frame's keypoints (SlamOptions::frame_to_frame)
   Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
   int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
   Pose3 T_c_ref = Pose3::Identity();

@@ -38,6 +38,33 @@ std::vector<Eigen::Vector2d> SmoothPolyline(const std::vector<Eigen::Vector2d>& 
   return out;
 }
 
+// Walking speed along a leg's samples: at most `speed`, and, facing along the path
+// (yaw_rate > 0), at most yaw_rate / curvature, so that the body turns no faster in a
+// corner than on the spot; from rest to rest with |acceleration| <= leg->accel (the
+// forward-backward pass of a time-optimal profile on a fixed path). Each sample step is
+// walked at constant acceleration, so the speed is continuous.
+void SpeedProfileOf(const std::vector<double>& s, const std::vector<double>& yaw, double speed, double accel,
+                    double yaw_rate, std::vector<double>* v) {
+  const size_t n = s.size();
+  v->assign(n, speed);
+  if (yaw_rate > 0.0) {
+    for (size_t k = 0; k < n; ++k) {
+      const size_t a = k == 0 ? 0 : k - 1, b = std::min(k + 1, n - 1);
+      const double ds = s[b] - s[a];
+      const double curvature = ds > 0.0 ? std::abs(yaw[b] - yaw[a]) / ds : 0.0;
+      if (curvature > 0.0) (*v)[k] = std::min((*v)[k], yaw_rate / curvature);
+    }
+  }
+  (*v)[0] = 0.0;
+  (*v)[n - 1] = 0.0;
+  for (size_t k = 1; k < n; ++k) {
+    (*v)[k] = std::min((*v)[k], std::sqrt((*v)[k - 1] * (*v)[k - 1] + 2.0 * accel * (s[k] - s[k - 1])));
+  }
+  for (size_t k = n - 1; k-- > 0;) {
+    (*v)[k] = std::min((*v)[k], std::sqrt((*v)[k + 1] * (*v)[k + 1] + 2.0 * accel * (s[k + 1] - s[k])));
+  }
+}
+
 }  // namespace
 
 Motion::Motion(const TrajectoryOptions& options) : options_(options) {
@@ -118,11 +145,14 @@ Motion::Motion(const TrajectoryOptions& options) : options_(options) {
         const double shift = yaw - leg.yaw.front();
         for (double& y : leg.yaw) y += shift;
       }
-      leg.accel = options.acceleration;
-      leg.v_max = std::min(speed, std::sqrt(leg.accel * leg.length));  // triangle profile when short
-      leg.t_acc = leg.v_max / leg.accel;
-      const double d_acc = 0.5 * leg.v_max * leg.t_acc;
-      leg.duration = 2.0 * leg.t_acc + std::max(0.0, leg.length - 2.0 * d_acc) / leg.v_max;
+      SpeedProfileOf(leg.s, leg.yaw, speed, options.acceleration,
+                     options.heading == HeadingMode::kFollowPath ? yaw_rate : 0.0, &leg.v);
+      leg.time.assign(leg.s.size(), 0.0);
+      for (size_t k = 1; k < leg.s.size(); ++k) {
+        const double dv = leg.v[k - 1] + leg.v[k];
+        leg.time[k] = leg.time[k - 1] + (dv > 0.0 ? 2.0 * (leg.s[k] - leg.s[k - 1]) / dv : 0.0);
+      }
+      leg.duration = leg.time.back();
       leg.t0 = t;
       t += leg.duration;
       xy = leg.points.back();
@@ -143,19 +173,16 @@ Motion::Motion(const TrajectoryOptions& options) : options_(options) {
 }
 
 double Motion::WalkDistance(const Leg& leg, double tau, double* speed) const {
-  const double a = leg.accel, v = leg.v_max, ta = leg.t_acc, T = leg.duration;
-  tau = std::clamp(tau, 0.0, T);
-  if (tau < ta) {
-    *speed = a * tau;
-    return 0.5 * a * tau * tau;
-  }
-  if (tau > T - ta) {
-    const double r = T - tau;
-    *speed = a * r;
-    return leg.length - 0.5 * a * r * r;
-  }
-  *speed = v;
-  return 0.5 * v * ta + v * (tau - ta);
+  // the sample step walked at tau, at the constant acceleration that joins its speeds
+  const size_t n = leg.time.size();
+  tau = std::clamp(tau, 0.0, leg.duration);
+  const size_t k = std::min<size_t>(
+      std::max<ptrdiff_t>(std::upper_bound(leg.time.begin(), leg.time.end(), tau) - leg.time.begin(), 1) - 1, n - 2);
+  const double ds = leg.s[k + 1] - leg.s[k], dt = leg.time[k + 1] - leg.time[k];
+  const double a = ds > 0.0 ? (leg.v[k + 1] * leg.v[k + 1] - leg.v[k] * leg.v[k]) / (2.0 * ds) : 0.0;
+  const double u = std::clamp(tau - leg.time[k], 0.0, dt);
+  *speed = leg.v[k] + a * u;
+  return std::min(leg.s[k] + leg.v[k] * u + 0.5 * a * u * u, leg.s[k + 1]);
 }
 
 Motion::State Motion::StateAt(double t) const {

@@ -2,8 +2,10 @@
 //
 // Consecutive position waypoints form one walking leg: a polyline whose corners are
 // rounded by quadratic Bezier blends (continuous tangent), walked from rest to rest
-// with a trapezoidal speed profile (continuous velocity, acceleration bounded by
-// TrajectoryOptions::acceleration). Turns on the spot follow a cosine yaw profile
+// at up to `speed` (continuous velocity, acceleration bounded by
+// TrajectoryOptions::acceleration); facing along the path, the robot slows down in
+// corners so that it turns no faster than yaw_rate_deg (a Spot robot's yaw rate is
+// bounded whether it walks or stands). Turns on the spot follow a cosine yaw profile
 // whose peak rate is yaw_rate_deg; pauses hold still. With heading "path" the body
 // faces along the path, and a turn on the spot is inserted where a leg starts in
 // another direction than the body faces. A trot-like oscillation (vertical, roll,
@@ -45,8 +47,9 @@ class Motion {
     double yaw0 = 0.0, yaw_delta = 0.0;  // radians (turns; the body yaw during pauses)
     // walks: dense samples of the smoothed path, cumulative arc length, tangent yaw
     std::vector<Eigen::Vector2d> points;
-    std::vector<double> s, yaw;
-    double length = 0.0, v_max = 0.0, accel = 0.0, t_acc = 0.0;
+    // and the walking speed and time since the leg's start at each sample
+    std::vector<double> s, yaw, v, time;
+    double length = 0.0;
     Eigen::Vector2d xy = Eigen::Vector2d::Zero();  // turns and pauses: where the body stands
   };
   struct State {

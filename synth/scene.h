@@ -144,7 +144,7 @@ struct TrajectoryOptions {
   std::vector<Waypoint> waypoints;
   double speed = 0.8;             // m/s (a Spot robot walks 0.3-1.6)
   double acceleration = 0.6;      // m/s^2
-  double yaw_rate_deg = 40.0;     // degrees/s, peak, turns on the spot
+  double yaw_rate_deg = 40.0;     // degrees/s, peak: turns on the spot, and corners facing along the path
   double corner_radius = 0.6;     // metres, rounding of polyline corners
   HeadingMode heading = HeadingMode::kFollowPath;
   double hold_heading_deg = 0.0;  // with kHold: yaw of the body, degrees

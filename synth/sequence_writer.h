@@ -14,7 +14,7 @@
 
 namespace mhslam::synth {
 
-inline constexpr const char* kRendererVersion = "mhslam-synth-1";
+inline constexpr const char* kRendererVersion = "mhslam-synth-2";
 // Written stamps are the trajectory's clock plus this epoch (2023-11-14), as a real
 // recording's are: it keeps every stamp positive (ROS forbids time 0) and exercises
 // the precision of 1e9-second stamps in every reader.

@@ -353,6 +353,55 @@ TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
   EXPECT_GT(r.summary.global_ba.points, 1000);
 }
 
+// The corridor's turns on the spot (90 and 180 degrees at up to 40 deg/s, to face the
+// side walls 1.1 m away) sweep walls the map does not reach yet, and a camera that only
+// turns cannot triangulate them. Frame-to-frame tracking carries the pose through them on
+// the previous frames' keypoints until the keyframes it makes have triangulated the new
+// view (the camera is mounted 0.3 m ahead of the turning axis, so it moves on an arc);
+// off, more of the same turns lose the track. At 15 frames/s (the suite's ci form: twice
+// the turn a frame) 77.8 -> 85.6 % tracked when this was written; at 30 frames/s the
+// two are within two points of each other either way. Both held to the accuracy bound.
+TEST_F(SlamRun, TurnsOnTheSpotAreTrackedFrameToFrame) {
+  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
+  const std::string text = ReadFile(scene_path);
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_15fps_1spp";
+  ro.spp = 1;
+  ro.fps = 15.0;
+  ro.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, scene_path), text, ro);
+  const std::string seq = ro.out_dir;
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
+  struct Outcome {
+    RunSummary summary;
+    int frame_to_frame = 0;
+    double rmse = 0.0;
+  };
+  auto run = [&](bool frame_to_frame, const std::string& name) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.frame_to_frame = frame_to_frame;
+    auto source = OpenSequenceFolder(seq);
+    Outcome r;
+    r.summary = RunSlam(source.get(), o);
+    const nlohmann::json stats = nlohmann::json::parse(ReadFile(o.out_dir + "/stats.json"));
+    for (const auto& f : stats["frames"]) r.frame_to_frame += f["frame_to_frame"].get<bool>() ? 1 : 0;
+    r.rmse = eval::ComputeAte(gt, ReadTrajectory(o.out_dir + "/trajectory.txt"), eval::AteOptions{}).stats.rmse;
+    return r;
+  };
+  const Outcome on = run(true, "f2f_on"), off = run(false, "f2f_off");
+  RecordProperty("tracked_on", std::to_string(on.summary.TrackedRatio()));
+  RecordProperty("tracked_off", std::to_string(off.summary.TrackedRatio()));
+  RecordProperty("frame_to_frame_frames", std::to_string(on.frame_to_frame));
+  RecordProperty("ate_se3_rmse_on", std::to_string(on.rmse));
+  EXPECT_EQ(off.frame_to_frame, 0);
+  EXPECT_GE(on.frame_to_frame, 10);
+  EXPECT_GE(on.summary.TrackedRatio(), off.summary.TrackedRatio() + 0.03);
+  EXPECT_LE(on.rmse, 0.01 * gt.PathLength());
+  EXPECT_LE(off.rmse, 0.01 * gt.PathLength());
+}
+
 // Marker loop closure on (SlamOptions::loop_closing): the corridor walked out and back
 // re-observes its markers on the way back; loops are found there and nowhere else, each
 // logged with what it did.

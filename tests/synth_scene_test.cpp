@@ -163,6 +163,42 @@ TEST(Motion, SmoothAndThroughTheWaypoints) {
   EXPECT_LT(cam.linear().col(1).z(), -0.99);
 }
 
+TEST(Motion, CornersTurnNoFasterThanTheYawRate) {
+  // A rounded corner walked facing along the path: the robot slows down into it so that
+  // its yaw rate stays within yaw_rate_deg (at full speed this corner would take 100+ deg/s),
+  // and is back at full speed on the straights.
+  TrajectoryOptions o;
+  o.waypoints.resize(3);
+  o.waypoints[0].xy = Eigen::Vector2d(0, 0);
+  o.waypoints[1].xy = Eigen::Vector2d(5, 0);
+  o.waypoints[2].xy = Eigen::Vector2d(5, 5);
+  o.trot_roll_deg = o.trot_pitch_deg = 0.0;
+  const Motion m(o);
+  EXPECT_THAT(m.Position(m.duration()), testing::IsNearMatrix(Eigen::Vector2d(5, 5), 1e-9));
+  const double dt = 1e-3;
+  auto yaw_at = [&](double t) {
+    const Eigen::Matrix3d R = m.T_w_body(t).linear();
+    return std::atan2(R(1, 0), R(0, 0));
+  };
+  double max_rate = 0.0, max_speed = 0.0, corner_speed = 1e9, turned = 0.0;
+  for (double t = dt; t <= m.duration(); t += dt) {
+    const double d = std::atan2(std::sin(yaw_at(t) - yaw_at(t - dt)), std::cos(yaw_at(t) - yaw_at(t - dt)));
+    turned += d;
+    max_rate = std::max(max_rate, std::abs(d) / dt);
+    max_speed = std::max(max_speed, m.Speed(t));
+    if ((m.Position(t) - Eigen::Vector2d(5, 0)).norm() < 0.3) corner_speed = std::min(corner_speed, m.Speed(t));
+  }
+  EXPECT_NEAR(turned, M_PI / 2, 1e-3);
+  EXPECT_LE(max_rate, o.yaw_rate_deg * M_PI / 180.0 * 1.02);
+  EXPECT_GT(max_rate, o.yaw_rate_deg * M_PI / 180.0 * 0.9) << "the corner is taken at the bound, not slower";
+  EXPECT_NEAR(max_speed, o.speed, 1e-3);
+  EXPECT_LT(corner_speed, 0.5 * o.speed);
+  // a robot that holds its heading strafes round the corner at full speed
+  o.heading = HeadingMode::kHold;
+  const Motion strafe(o);
+  EXPECT_LT(strafe.duration(), m.duration() - 0.5);
+}
+
 }  // namespace
 }  // namespace mhslam::synth
 
