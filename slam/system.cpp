@@ -76,6 +76,9 @@ void SlamOptions::Check() const {
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   if (!(scale_min_parallax_deg > 0.0)) throw InputError("scale_min_parallax_deg must be > 0");
+  if (!(init_fallback_marker_side_px <= init_min_marker_side_px) || !(init_max_wait_s >= 0.0)) {
+    throw InputError("init_fallback_marker_side_px must be <= init_min_marker_side_px, init_max_wait_s >= 0");
+  }
   walls.Check();
   room_layer.Check();
   if (!(new_point_min_depth_ratio >= 0.0 && new_point_min_depth_ratio < 1.0)) {
@@ -126,6 +129,7 @@ struct System::Impl {
   int loaded_keyframes = 0;  // System::LoadMap
   double last_tracked_stamp = 0.0;
   std::optional<double> first_marker_stamp;  // first marker seen while initialising (since the last reset)
+  std::optional<double> first_candidate_stamp;  // first marker that could start the map (since the last reset)
   int tag = 0;
 
   Impl(const CameraCalibration& c, const SlamOptions& o)
@@ -210,7 +214,7 @@ struct System::Impl {
     for (size_t j = 0; j < f.markers.size(); ++j) {
       const auto& m = f.markers[j];
       const MapMarker* mm = map.FindMarker(m.id);
-      if ((mm && mm->valid) || m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_min_marker_side_px) continue;
+      if ((mm && mm->valid) || m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_fallback_marker_side_px) continue;
       if (best < 0 || m.side_px > f.markers[static_cast<size_t>(best)].side_px) best = static_cast<int>(j);
     }
     if (best >= 0) {
@@ -743,8 +747,15 @@ struct System::Impl {
     int best = -1;
     for (size_t j = 0; j < f.markers.size(); ++j) {
       const auto& m = f.markers[j];
-      if (m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_min_marker_side_px) continue;
+      if (m.Ratio() < opt.markers.min_ratio || m.side_px < opt.init_fallback_marker_side_px) continue;
       if (best < 0 || m.side_px > f.markers[static_cast<size_t>(best)].side_px) best = static_cast<int>(j);
+    }
+    // A marker big enough starts at once; a smaller one after init_max_wait_s of waiting
+    // for a bigger one (meanwhile, as without one, two views may start the map).
+    if (best >= 0 && !first_candidate_stamp) first_candidate_stamp = stamp;
+    if (best >= 0 && f.markers[static_cast<size_t>(best)].side_px < opt.init_min_marker_side_px &&
+        stamp - *first_candidate_stamp < opt.init_max_wait_s) {
+      best = -1;
     }
     if (best < 0) {
       // Markers give metric scale at once: wait a while for one before starting from two views.
@@ -1282,6 +1293,7 @@ struct System::Impl {
     point_tag.clear();
     init_ref.reset();
     first_marker_stamp.reset();
+    first_candidate_stamp.reset();
     metric = true;
     ref_kf = last_kf = last_kf_index = -1;
     walled_markers.clear();

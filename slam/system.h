@@ -6,6 +6,7 @@
 // input gives the same output.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -35,12 +36,18 @@ struct SlamOptions {
   WallOptions walls;
   std::optional<RoomDictionary> rooms;  // which room each marker id is in (ids only)
   RoomOptions room_layer;               // rooms from the dictionary (slam/rooms.h)
-  // An initialising marker must be at least this big: the keyframes that follow the start
-  // are placed by its views, and their baseline sets the scale of the map. At 30 px (2.6 m
-  // for 0.17 m markers) its distance is good to about 4 cm against 10-15 cm of baseline,
-  // and the ci forms of seq03, seq05 and seq06 started at a half to a fourteenth of the
-  // metric scale (SE(3) ATE 1.6-3.4 m); at 45 px (1.8 m) 0.08-0.45 m.
+  // An initialising marker of at least init_min_marker_side_px starts the map at once;
+  // one of init_fallback_marker_side_px after init_max_wait_s of waiting for a bigger one
+  // (by default: never). The keyframes that follow the start are placed by its views, and
+  // their baseline sets the scale of the map: at 30 px (2.6 m for 0.17 m markers) its
+  // distance is good to about 4 cm against 10-15 cm of baseline, and the ci forms of
+  // seq03, seq05 and seq06 started at a half to a fourteenth of the metric scale (SE(3)
+  // ATE 1.6-3.4 m); waiting for 45 px (1.8 m), 0.08-0.45 m. A wait of 1 s gave seq01 and
+  // seq02 back their 30 px starts (0.16 -> 0.50 m, 0.08 -> 1.39 m). 0: the first
+  // unambiguous marker of 30 px starts at once, as short clips may want.
   double init_min_marker_side_px = 45.0;
+  double init_fallback_marker_side_px = 30.0;
+  double init_max_wait_s = std::numeric_limits<double>::infinity();
   int reset_max_keyframes = 3;       // lost with a map this small: start over
   bool two_view_init = true;          // without an unambiguous marker, start from two views ...
   double two_view_delay_s = 3.0;      // ... once this long has passed without one

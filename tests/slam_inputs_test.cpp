@@ -52,10 +52,18 @@ class Inputs : public ::testing::Test {
     delete tmp_;
   }
 
-  static RunSummary Run(FrameSource* source, const std::string& out) {
+  // The input paths under test share one start: the first marker that can start a map
+  // (no wait for a bigger one: SlamOptions::init_max_wait_s), so that the 4 s clip, and
+  // the shorter pieces some tests cut from it, are tracked from the marker start.
+  static RunOptions Options(const std::string& out) {
     RunOptions o;
     o.out_dir = out;
     o.quiet = true;
+    o.slam.init_max_wait_s = 0.0;
+    return o;
+  }
+  static RunSummary Run(FrameSource* source, const std::string& out) {
+    RunOptions o = Options(out);
     if (const auto& rooms = source->rooms()) {
       o.slam.markers.dictionary = rooms->dictionary;
       o.slam.markers.marker_size = rooms->marker_size;
@@ -133,9 +141,7 @@ TEST_F(Inputs, BagGivesTheFolderTrajectory) {
   EXPECT_EQ(src->kind(), "ROS1 bag");
   EXPECT_EQ(src->size(), static_cast<size_t>(kFrames));
   EXPECT_DOUBLE_EQ(src->calibration().fx, 612.41);  // from the bag's CameraInfo
-  RunOptions o;
-  o.out_dir = tmp_->File("bag");
-  o.quiet = true;
+  RunOptions o = Options(tmp_->File("bag"));
   // the bag has no room dictionary: the scene's dictionary and size by flag
   const auto rooms = ReadRoomDictionary(*seq_ + "/rooms.yaml");
   o.slam.markers.dictionary = rooms.dictionary;
