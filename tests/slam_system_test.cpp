@@ -294,14 +294,17 @@ TEST_F(SlamRun, TracksInMetricScaleAndIsRepeatable) {
   }
 }
 
-// The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds.
-std::string Corridor(double end_s = 0.0) {
+// The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds; at the
+// scene's 30 frames/s, or at `fps`.
+std::string Corridor(double end_s = 0.0, int fps = 0) {
   const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
   const std::string text = ReadFile(scene_path);
   synth::RenderSequenceOptions o;
-  o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_1spp" + (end_s > 0 ? "_cut" : "");
+  o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_" + (fps > 0 ? std::to_string(fps) + "fps_" : "") +
+              "1spp" + (end_s > 0 ? "_cut" : "");
   o.spp = 1;
   if (end_s > 0) o.end_s = end_s;
+  if (fps > 0) o.fps = fps;
   o.quiet = true;
   synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
   return o.out_dir;
@@ -362,15 +365,7 @@ TEST_F(SlamRun, CorridorWithMarkersIsMetric) {
 // the turn a frame) 77.8 -> 85.6 % tracked when this was written; at 30 frames/s the
 // two are within two points of each other either way. Both held to the accuracy bound.
 TEST_F(SlamRun, TurnsOnTheSpotAreTrackedFrameToFrame) {
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
-  const std::string text = ReadFile(scene_path);
-  synth::RenderSequenceOptions ro;
-  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_15fps_1spp";
-  ro.spp = 1;
-  ro.fps = 15.0;
-  ro.quiet = true;
-  synth::RenderSequence(synth::ParseScene(text, scene_path), text, ro);
-  const std::string seq = ro.out_dir;
+  const std::string seq = Corridor(0.0, 15);
   const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
   struct Outcome {
     RunSummary summary;
