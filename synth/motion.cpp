@@ -40,7 +40,7 @@ std::vector<Eigen::Vector2d> SmoothPolyline(const std::vector<Eigen::Vector2d>& 
 
 // Walking speed along a leg's samples: at most `speed`, and, facing along the path
 // (yaw_rate > 0), at most yaw_rate / curvature, so that the body turns no faster in a
-// corner than on the spot; from rest to rest with |acceleration| <= leg->accel (the
+// corner than on the spot; from rest to rest with |acceleration| <= accel (the
 // forward-backward pass of a time-optimal profile on a fixed path). Each sample step is
 // walked at constant acceleration, so the speed is continuous.
 void SpeedProfileOf(const std::vector<double>& s, const std::vector<double>& yaw, double speed, double accel,
