@@ -277,7 +277,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   j["complete"] = complete;
   j["markers_used"] = opt.use_markers;
   j["totals"] = {{"frames", summary.frames},   {"skipped", summary.skipped},     {"tracked", summary.tracked},
-                 {"lost", summary.lost},       {"tracked_ratio", summary.TrackedRatio()},
+                 {"lost", summary.lost},       {"backtracked", summary.backtracked}, {"tracked_ratio", summary.TrackedRatio()},
                  {"keyframes", summary.keyframes}, {"points", summary.points}, {"markers", summary.markers}, {"walls", summary.walls}, {"rooms", summary.rooms},
                  {"loops", summary.loops}, {"loops_applied", summary.loops_applied}, {"resets", summary.resets},
                  {"seconds", summary.seconds}, {"fps", summary.fps}};
@@ -322,6 +322,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"keyframe", r.keyframe},
                       {"relocalised", r.relocalised},
                       {"frame_to_frame", r.frame_to_frame},
+                      {"backtracked", r.backtracked},
                       {"keypoints", r.keypoints},
                       {"markers", r.markers_detected},
                       {"markers_used", r.markers_used},
@@ -424,9 +425,10 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     summary.fps = summary.seconds > 0 ? static_cast<double>(summary.frames) / summary.seconds : 0.0;
     // Recounted from the results: a reset turns the frames of the dropped map into lost ones.
-    summary.tracked = summary.lost = 0;
+    summary.tracked = summary.lost = summary.backtracked = 0;
     for (const FrameResult& r : system.results()) {
       summary.tracked += r.state == TrackState::kTracking ? 1 : 0;
+      summary.backtracked += r.state == TrackState::kTracking && r.backtracked ? 1 : 0;
       summary.lost += r.state == TrackState::kLost ? 1 : 0;
     }
     summary.keyframes = static_cast<size_t>(system.map().num_keyframes());
@@ -490,6 +492,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     }
     throw;
   }
+  if (!summary.interrupted) system.Finish();
   if (!summary.interrupted && slam_options.global_ba) {
     // the final optimisation; the trajectory before it is kept for comparison
     WriteFileAtomic((std::filesystem::path(options.out_dir) / "trajectory_before_global.txt").string(),

@@ -33,7 +33,7 @@ struct RunOptions {
 };
 
 struct RunSummary {
-  size_t frames = 0, skipped = 0, tracked = 0, lost = 0, keyframes = 0, points = 0, markers = 0, walls = 0, rooms = 0;
+  size_t frames = 0, skipped = 0, tracked = 0, lost = 0, backtracked = 0, keyframes = 0, points = 0, markers = 0, walls = 0, rooms = 0;
   double seconds = 0.0, fps = 0.0;
   bool interrupted = false;  // stopped by SIGINT/SIGTERM (outputs marked incomplete)
   std::string stopped;       // why the input ended early (a truncated bag), if it did

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <map>
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 
 #include <opencv2/calib3d.hpp>
 
@@ -96,6 +98,9 @@ void SlamOptions::Check() const {
   if (!(frame_to_frame_max_s >= 0.0) || frame_to_frame_min_inliers < 6 || !(frame_to_frame_radius_px > 0.0) ||
       !(frame_to_frame_keyframe_s >= 0.0)) {
     throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px > 0");
+  }
+  if (!(backtrack_max_s >= 0.0) || !(backtrack_delay_s >= 0.0) || backtrack_min_inliers < 6) {
+    throw InputError("backtrack_max_s and _delay_s must be >= 0, backtrack_min_inliers >= 6");
   }
 }
 
@@ -633,6 +638,111 @@ struct System::Impl {
     prev_frame = std::move(pf);
   }
 
+  // ------------------------------------------------------------ tracking backwards
+  struct UntrackedFrame {
+    size_t result;  // into results
+    int index;
+    double stamp;
+    FrameFeatures features;
+  };
+  std::deque<UntrackedFrame> untracked;  // the latest frames not tracked (SlamOptions::backtrack)
+  struct Backtrack {
+    std::vector<UntrackedFrame> frames;  // in time order, up to the resumption
+    size_t resume_result;                // the frame tracking resumed at
+    double resume_stamp;
+  };
+  std::optional<Backtrack> pending_backtrack;
+  bool backtracking = false;  // in RunBacktrack: the map's visibility counts are left alone
+
+  // A frame was not tracked: kept for tracking backwards later.
+  void KeepUntracked(size_t result, int index, double stamp, FrameFeatures&& f) {
+    if (!opt.backtrack) return;
+    if (!untracked.empty() && untracked.back().index != index - 1) untracked.clear();  // only an unbroken run
+    untracked.push_back({result, index, stamp, std::move(f)});
+    while (!untracked.empty() && stamp - untracked.front().stamp > opt.backtrack_max_s) untracked.pop_front();
+  }
+
+  // Tracking resumed at results[result] after the frames kept in `untracked`.
+  void Resumed(size_t result, double stamp) {
+    if (pending_backtrack) RunBacktrack();
+    if (!opt.backtrack || untracked.empty() || untracked.back().index != results[result].index - 1) {
+      untracked.clear();
+      return;
+    }
+    Backtrack b;
+    b.frames.assign(std::make_move_iterator(untracked.begin()), std::make_move_iterator(untracked.end()));
+    untracked.clear();
+    b.resume_result = result;
+    b.resume_stamp = stamp;
+    pending_backtrack = std::move(b);
+  }
+
+  // The frames before a resumption, tracked in reverse order from the resumed pose
+  // (its current estimate, through its reference keyframe) against the map as it is
+  // now, until one fails (on map points and markers only: frame-to-frame tracking,
+  // moving away from the map with nothing triangulated behind it, drifts by decimetres
+  // in a second). Time runs backwards for the motion model, so the frames are given
+  // mirrored stamps; the tracking state of the forward run is saved and put back.
+  void RunBacktrack() {
+    Backtrack b = std::move(*pending_backtrack);
+    pending_backtrack.reset();
+    const FrameResult& resume = results[b.resume_result];
+    if (resume.state != TrackState::kTracking || resume.reference_keyframe < 0 || b.frames.empty()) return;
+    const auto saved = std::make_tuple(last_T_c_w, velocity, last_matches, last_tracked_stamp, ref_kf, local_kfs,
+                                       local_points, local_kf_set, held_markers);
+    auto pose_of = [&](const FrameResult& r) {
+      return (r.T_c_ref * map.keyframe(r.reference_keyframe).T_c_w);
+    };
+    last_T_c_w = pose_of(resume);
+    velocity.reset();
+    if (b.resume_result + 1 < results.size()) {
+      const FrameResult& next = results[b.resume_result + 1];
+      if (next.state == TrackState::kTracking && next.reference_keyframe >= 0 && next.index == resume.index + 1) {
+        velocity = Orthonormalised(last_T_c_w * pose_of(next).inverse());  // the motion from next to resume
+      }
+    }
+    last_tracked_stamp = b.resume_stamp;
+    ref_kf = resume.reference_keyframe;
+    last_matches.clear();
+    for (int p : map.keyframe(ref_kf).point_of) {
+      if (p >= 0 && !map.point(p).bad) last_matches.push_back(p);
+    }
+    int prev_index = resume.index;
+    for (auto it = b.frames.rbegin(); it != b.frames.rend(); ++it) {
+      if (it->index != prev_index - 1) break;
+      prev_index = it->index;
+      const double stamp = 2.0 * b.resume_stamp - it->stamp;
+      const FrameFeatures& f = it->features;
+      const FeatureGrid grid(f.points, calib.image_width, calib.image_height);
+      FrameResult r;
+      Pose3 T;
+      std::vector<int> matches;
+      backtracking = true;
+      const bool ok = TrackFrame(f, grid, true, stamp, &T, &matches, &r);
+      backtracking = false;
+      if (!ok || (r.markers_used == 0 && r.inliers < opt.backtrack_min_inliers)) break;
+      T = Orthonormalised(T);
+      velocity = Orthonormalised(T * last_T_c_w.inverse());
+      last_T_c_w = T;
+      last_tracked_stamp = stamp;
+      last_matches.clear();
+      for (int p : matches) {
+        if (p >= 0) last_matches.push_back(p);
+      }
+      FrameResult& out = results[it->result];
+      out.state = TrackState::kTracking;
+      out.backtracked = true;
+      out.matches = r.matches;
+      out.inliers = r.inliers;
+      out.markers_used = r.markers_used;
+      out.T_w_c = T.inverse();
+      out.reference_keyframe = ref_kf;
+      out.T_c_ref = T * map.keyframe(ref_kf).T_c_w.inverse();
+    }
+    std::tie(last_T_c_w, velocity, last_matches, last_tracked_stamp, ref_kf, local_kfs, local_points, local_kf_set,
+             held_markers) = saved;
+  }
+
   // Tracks a frame. The recent map (keypoints and the markers it holds) is tried
   // first, so that an old marker in view then closes a loop with the drift measured;
   // only if that fails may an old marker place the camera on its own (as it would
@@ -697,13 +807,13 @@ struct System::Impl {
       if (p >= 0) seeds.push_back(p);
     }
     UpdateLocalMap(seeds, f, T);
-    SearchByProjection(f, grid, local_points, T, 4.0, matches, true);
+    SearchByProjection(f, grid, local_points, T, 4.0, matches, !backtracking);
     inliers = Refine(f, matches, &T, &markers_used);
     int matched = 0;
     for (int p : *matches) {
       if (p < 0) continue;
       ++matched;
-      ++map.point(p).found;
+      if (!backtracking) ++map.point(p).found;
     }
     if (!continuous && !use_markers) markers_used = 0;
     r->matches = matched;
@@ -1304,6 +1414,8 @@ struct System::Impl {
     loop_released.clear();
     segment_start_kf = -1;
     world_velocity.setZero();
+    untracked.clear();
+    pending_backtrack.reset();
     ++resets;
     for (FrameResult& fr : results) {
       if (fr.state == TrackState::kTracking) fr.state = TrackState::kLost;
@@ -1581,6 +1693,7 @@ int System::resets() const { return impl_->resets; }
 int System::loaded_keyframes() const { return impl_->loaded_keyframes; }
 
 LocalBaStats System::GlobalOptimise() {
+  Finish();
   Impl& m = *impl_;
   if (!m.opt.global_ba || m.map.num_keyframes() < 2) return {};
   if (m.opt.semantic) UpdateWalls(&m.map, m.opt.rooms, m.opt.walls);
@@ -1645,6 +1758,11 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     }
     r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
     s.results.push_back(r);
+    if (r.state == TrackState::kTracking) {
+      s.Resumed(s.results.size() - 1, stamp);
+    } else {
+      s.KeepUntracked(s.results.size() - 1, index, stamp, std::move(features));
+    }
     return s.results.back();
   }
   const FeatureGrid grid(features.points, s.calib.image_width, s.calib.image_height);
@@ -1684,9 +1802,12 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       s.StartedAt(stamp, &r);
       r.t_track_s = Seconds(t0, Clock::now()) - r.t_mapping_s;
       s.results.push_back(r);
+      s.Resumed(s.results.size() - 1, stamp);
       return s.results.back();
     }
     s.results.push_back(r);
+    if (s.pending_backtrack) s.RunBacktrack();  // the map will not grow there any more
+    s.KeepUntracked(s.results.size() - 1, index, stamp, std::move(features));
     return s.results.back();
   }
   T = Orthonormalised(T);
@@ -1725,7 +1846,16 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   r.T_c_ref = s.last_T_c_w * s.map.keyframe(s.ref_kf).T_c_w.inverse();
   s.KeepPreviousFrame(index, features, s.last_T_c_w, matches, frame_to_frame_X, r.keyframe ? s.last_kf : -1);
   s.results.push_back(r);
+  if (!continuous) {
+    s.Resumed(s.results.size() - 1, stamp);
+  } else if (s.pending_backtrack && stamp - s.pending_backtrack->resume_stamp >= s.opt.backtrack_delay_s) {
+    s.RunBacktrack();
+  }
   return s.results.back();
+}
+
+void System::Finish() {
+  if (impl_->pending_backtrack) impl_->RunBacktrack();
 }
 
 }  // namespace mhslam::slam

@@ -143,6 +143,17 @@ struct SlamOptions {
   int frame_to_frame_min_inliers = 20;
   double frame_to_frame_radius_px = 20.0;
   double frame_to_frame_keyframe_s = 0.2;
+  // Tracking backwards: when tracking starts or resumes (initialisation, relocalisation),
+  // the frames not tracked just before it (at most backtrack_max_s of them) are tracked
+  // again in reverse order, from the resumed pose against the map, once the map has
+  // grown there for backtrack_delay_s (or tracking is lost again). Localisation only:
+  // no keyframes, the map is not changed. Offline processing makes this possible (a
+  // live camera would have to wait that long for those poses). The forward run is
+  // the same with it or without: the map's point statistics do not count these views.
+  bool backtrack = true;
+  double backtrack_max_s = 10.0;
+  double backtrack_delay_s = 1.0;
+  int backtrack_min_inliers = 50;  // point inliers a frame tracked backwards without a marker needs
   void Check() const;  // throws InputError
 };
 
@@ -172,6 +183,7 @@ struct FrameResult {
   bool relocalised = false;         // tracking resumed here from keypoints
   bool segment_start = false;       // tracking re-started here in unmapped space (SlamOptions::bridge)
   bool frame_to_frame = false;      // tracked on the previous frame's keypoints (SlamOptions::frame_to_frame)
+  bool backtracked = false;         // tracked afterwards, in reverse from where tracking resumed (SlamOptions::backtrack)
   Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
   int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
   Pose3 T_c_ref = Pose3::Identity();
@@ -213,6 +225,9 @@ class System {
   // The final optimisation: the walls and rooms brought up to date (semantic mode) and
   // one bundle adjustment of the whole map; FramePose follows it.
   LocalBaStats GlobalOptimise();
+  // After the last frame: the work still pending on earlier frames (tracking backwards
+  // from the latest resumption). GlobalOptimise calls it too.
+  void Finish();
 
  private:
   struct Impl;

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <filesystem>
 #include <random>
+#include <set>
 
 #include <ceres/ceres.h>
 #include <ceres/sphere_manifold.h>
@@ -395,6 +396,75 @@ TEST_F(SlamRun, TurnsOnTheSpotAreTrackedFrameToFrame) {
   EXPECT_GE(on.summary.TrackedRatio(), off.summary.TrackedRatio() + 0.03);
   EXPECT_LE(on.rmse, 0.01 * gt.PathLength());
   EXPECT_LE(off.rmse, 0.01 * gt.PathLength());
+}
+
+// Tracking backwards (SlamOptions::backtrack): the frames before the map starts (the
+// walk up to a marker big enough to start on) and before each resumption are tracked
+// again, in reverse, against the map the resumption grew. The forward run is the same
+// with it or without (every frame it tracked has the same pose); the frames added are
+// held to the accuracy bound. At 15 frames/s when this was written: 85.6 -> 89.5 %
+// tracked, 28 frames added, 23 of them before the start.
+TEST_F(SlamRun, FramesBeforeAResumptionAreTrackedBackwards) {
+  const std::string seq = Corridor(0.0, 15);
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
+  auto run = [&](bool backtrack, const std::string& name) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.backtrack = backtrack;
+    auto source = OpenSequenceFolder(seq);
+    const RunSummary s = RunSlam(source.get(), o);
+    return std::make_pair(s, nlohmann::json::parse(ReadFile(o.out_dir + "/stats.json")));
+  };
+  const auto [on, on_stats] = run(true, "backtrack_on");
+  const auto [off, off_stats] = run(false, "backtrack_off");
+  RecordProperty("tracked_on", std::to_string(on.TrackedRatio()));
+  RecordProperty("tracked_off", std::to_string(off.TrackedRatio()));
+  RecordProperty("backtracked", std::to_string(on.backtracked));
+  EXPECT_EQ(off.backtracked, 0u);
+  EXPECT_GE(on.backtracked, 15u);
+  EXPECT_EQ(on.tracked, off.tracked + on.backtracked);
+  // the first frame tracked is earlier than the one the map started at
+  auto first_tracked = [](const nlohmann::json& stats) {
+    for (const auto& f : stats["frames"]) {
+      if (f["state"] == "tracking") return f["index"].get<int>();
+    }
+    return -1;
+  };
+  EXPECT_LT(first_tracked(on_stats), first_tracked(off_stats) - 10);
+
+  // the forward run unchanged: the same poses for every frame both tracked
+  const Trajectory t_on = ReadTrajectory(tmp_->File("backtrack_on") + "/trajectory.txt");
+  const Trajectory t_off = ReadTrajectory(tmp_->File("backtrack_off") + "/trajectory.txt");
+  size_t same = 0;
+  for (size_t i = 0, j = 0; i < t_off.size(); ++i) {
+    while (j < t_on.size() && t_on.stamps[j] < t_off.stamps[i]) ++j;
+    ASSERT_LT(j, t_on.size());
+    ASSERT_EQ(t_on.stamps[j], t_off.stamps[i]);
+    same += (t_on.positions[j] - t_off.positions[i]).norm() < 1e-9 ? 1 : 0;
+  }
+  EXPECT_EQ(same, t_off.size());
+
+  // the frames added, within the bound, and none far off
+  const eval::AteResult ate = eval::ComputeAte(gt, t_on, eval::AteOptions{});
+  RecordProperty("ate_se3_rmse_on", std::to_string(ate.stats.rmse));
+  EXPECT_LE(ate.stats.rmse, 0.01 * gt.PathLength());
+  std::set<double> added;
+  for (const auto& f : on_stats["frames"]) {
+    if (f["backtracked"].get<bool>()) added.insert(f["stamp"].get<double>());
+  }
+  double worst = 0.0;
+  size_t checked = 0;
+  for (size_t k = 0; k < ate.association.size(); ++k) {
+    const double stamp = t_on.stamps[ate.association.est_indices[k]];
+    const auto it = added.lower_bound(stamp - 1e-4);
+    if (it == added.end() || *it > stamp + 1e-4) continue;
+    worst = std::max(worst, ate.errors[k]);
+    ++checked;
+  }
+  EXPECT_EQ(checked, on.backtracked);
+  RecordProperty("backtracked_max_error_m", std::to_string(worst));
+  EXPECT_LE(worst, 0.25);
 }
 
 // Marker loop closure on (SlamOptions::loop_closing): the corridor walked out and back
