@@ -94,6 +94,19 @@ AteResult ComputeAte(const Trajectory& ref, const Trajectory& est, const AteOpti
   return result;
 }
 
+CommonAte ComputeAteOverCommonPoses(const Trajectory& ref, const Trajectory& a, const Trajectory& b,
+                                    const AteOptions& options, const std::string& ref_name, const std::string& a_name,
+                                    const std::string& b_name) {
+  AssociationOptions pairing = options.association;
+  pairing.t_offset = 0.0;  // the offset is the estimates' against the reference, not each other's
+  const Association ab = Associate(a, b, pairing, a_name, b_name);
+  CommonAte c;
+  c.common = ab.size();
+  c.a = ComputeAte(ref, a.Select(ab.ref_indices), options, ref_name, a_name + " (poses " + b_name + " has too)");
+  c.b = ComputeAte(ref, b.Select(ab.est_indices), options, ref_name, b_name + " (poses " + a_name + " has too)");
+  return c;
+}
+
 std::optional<DeltaUnit> ParseDeltaUnit(const std::string& name) {
   if (name == "f" || name == "frames") return DeltaUnit::kFrames;
   if (name == "m" || name == "meters" || name == "metres") return DeltaUnit::kMeters;

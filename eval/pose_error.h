@@ -65,6 +65,19 @@ struct AteResult {
 AteResult ComputeAte(const Trajectory& ref, const Trajectory& est, const AteOptions& options,
                      const std::string& ref_name = "reference", const std::string& est_name = "estimate");
 
+// Two estimates of one sequence on the same footing: the ATE of each over the poses
+// both have (a's and b's stamps paired by options.association), each aligned to the
+// reference on its own over those poses. An RMSE over different frames (one run lost
+// where the other tracked) is no comparison of the two. Throws InputError when the
+// two share no pose, or too few to align.
+struct CommonAte {
+  AteResult a, b;
+  size_t common = 0;  // poses both estimates have
+};
+CommonAte ComputeAteOverCommonPoses(const Trajectory& ref, const Trajectory& a, const Trajectory& b,
+                                    const AteOptions& options, const std::string& ref_name = "reference",
+                                    const std::string& a_name = "estimate a", const std::string& b_name = "estimate b");
+
 enum class DeltaUnit { kFrames, kMeters, kSeconds, kDegrees, kRadians };
 // "f", "m", "s", "d", "r" (also the words frames, meters, seconds, degrees, radians)
 std::optional<DeltaUnit> ParseDeltaUnit(const std::string& name);

@@ -16,6 +16,8 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/trajectory_io.h"
+#include "eval/pose_error.h"
 #include "eval/tables.h"
 #include "suite/process.h"
 #include "suite/suite.h"
@@ -53,6 +55,58 @@ std::optional<double> At(const Json& j, std::initializer_list<const char*> path)
   }
   if (!node->is_number()) return std::nullopt;
   return node->get<double>();
+}
+
+// vs_baseline: a variant's SE(3) ATE RMSE against the baseline's of the same scene, each
+// over the frames both runs of a seed tracked (the two may be lost in different places);
+// the mean over the seeds both ran, as a ratio minus 1. `common` is the mean share of
+// the variant's tracked frames the comparison covers.
+struct Paired {
+  Value vs;                              // the ratio minus 1, or why it is absent
+  double mine_m = 0.0, base_m = 0.0;     // mean RMSEs over the common frames
+  double common = 0.0;
+};
+Paired VsBaseline(const std::vector<const RunRecord*>& mine, const std::vector<const RunRecord*>& base) {
+  Paired p;
+  auto absent = [&](const std::string& why) {
+    p.vs = Value{std::nullopt, std::nullopt, why};
+    return p;
+  };
+  if (mine.empty()) return absent("no run");
+  if (base.empty()) return absent("baseline: no run");
+  double sum_mine = 0.0, sum_base = 0.0, share = 0.0;
+  int n = 0;
+  for (const RunRecord* r : mine) {
+    const auto b = std::find_if(base.begin(), base.end(), [&](const RunRecord* x) { return x->seed == r->seed; });
+    if (b == base.end()) continue;
+    if (!r->metrics || !(*b)->metrics) {
+      const RunRecord* bad = !r->metrics ? r : *b;
+      return absent(std::string(bad == r ? "" : "baseline: ") + "seed " + std::to_string(bad->seed) + " " + bad->status +
+                    (bad->error.empty() ? "" : ": " + bad->error));
+    }
+    const std::string gt = (fs::path(r->seed_dir) / "groundtruth.txt").string();
+    const std::string ta = (fs::path(r->run_dir) / "trajectory.txt").string();
+    const std::string tb = (fs::path((*b)->run_dir) / "trajectory.txt").string();
+    try {
+      const Trajectory est = ReadTrajectory(ta);
+      eval::AteOptions o;
+      o.keep_trajectories = false;
+      const eval::CommonAte c = eval::ComputeAteOverCommonPoses(ReadTrajectory(gt), est, ReadTrajectory(tb), o, gt, ta, tb);
+      sum_mine += c.a.stats.rmse;
+      sum_base += c.b.stats.rmse;
+      share += est.size() ? static_cast<double>(c.common) / static_cast<double>(est.size()) : 0.0;
+      ++n;
+    } catch (const InputError& e) {
+      return absent("seed " + std::to_string(r->seed) + ": " + e.message());
+    }
+  }
+  if (n == 0) return absent("no seed with both runs");
+  if (!(sum_base > 0.0)) return absent("the baseline's RMSE is 0");
+  p.mine_m = sum_mine / n;
+  p.base_m = sum_base / n;
+  p.common = share / n;
+  p.vs = Value{sum_mine / sum_base - 1.0, 0.0, ""};
+  return p;
 }
 
 // The figure of one run's metrics.json (GateFigures() names, vs_baseline aside).
@@ -304,18 +358,22 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
     auto it = cells.find({scene, variant});
     return it == cells.end() ? nullptr : &it->second;
   };
+  std::map<Key, Paired> paired_cache;  // VsBaseline reads trajectories: once per (scene, variant)
+  auto paired = [&](const std::string& scene, const std::string& variant) -> const Paired* {
+    const auto* rs = runs_of(scene, variant);
+    const auto* base_runs = runs_of(scene, "baseline");
+    if (!rs || !base_runs) return nullptr;
+    const Key key{scene, variant};
+    auto it = paired_cache.find(key);
+    if (it == paired_cache.end()) it = paired_cache.emplace(key, VsBaseline(*rs, *base_runs)).first;
+    return &it->second;
+  };
   auto value = [&](const std::string& scene, const std::string& variant, const std::string& figure) {
     const auto* rs = runs_of(scene, variant);
     if (!rs) return Value{std::nullopt, std::nullopt, "not run"};
     if (figure != "vs_baseline") return MeanOver(*rs, figure);
-    const Value mine = MeanOver(*rs, "ate_rmse_m");
-    const auto* base_runs = runs_of(scene, "baseline");
-    if (!base_runs) return Value{std::nullopt, std::nullopt, "the baseline was not run"};
-    const Value base = MeanOver(*base_runs, "ate_rmse_m");
-    if (!mine.mean) return mine;
-    if (!base.mean) return Value{std::nullopt, std::nullopt, "baseline: " + base.absent};
-    if (*base.mean <= 0) return Value{std::nullopt, std::nullopt, "the baseline's RMSE is 0"};
-    return Value{*mine.mean / *base.mean - 1.0, 0.0, ""};
+    const Paired* p = paired(scene, variant);
+    return p ? p->vs : Value{std::nullopt, std::nullopt, "the baseline was not run"};
   };
 
   // Gates.
@@ -359,8 +417,19 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
       r.scene = "mean of " + std::to_string(ran.size()) + " scenes";
       r.variant = var.name, r.figure = g.figure, r.bound = g.bound;
       if (g.figure == "vs_baseline") {
-        const Value mine = mean_of(var.name, "ate_rmse_m"), base = mean_of("baseline", "ate_rmse_m");
-        r.value = !mine.mean ? mine : !base.mean ? base : Value{*mine.mean / *base.mean - 1.0, 0.0, ""};
+        // the mean RMSEs over the scenes, each scene's over the frames both modes tracked
+        double mine = 0.0, base = 0.0;
+        r.value = Value{0.0, 0.0, ""};
+        for (const std::string& scene : ran) {
+          const Paired* p = paired(scene, var.name);
+          if (!p || !p->vs.mean) {
+            r.value = Value{std::nullopt, std::nullopt, scene + " " + var.name + ": " + (p ? p->vs.absent : "no baseline")};
+            break;
+          }
+          mine += p->mine_m;
+          base += p->base_m;
+        }
+        if (r.value.mean) r.value.mean = base > 0.0 ? mine / base - 1.0 : 0.0;
       } else {
         r.value = mean_of(var.name, g.figure);
       }
@@ -400,7 +469,8 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
       ablation += " " + Cell(rmse, 1.0, 3) + (rmse.mean && rmse.std && *rmse.std > 0 ? " ± " + Fixed(*rmse.std, 3) : "") + " |";
       if (v == "baseline") continue;
       const Value vs = value(scene, v, "vs_baseline");
-      ablation += " " + (vs.mean ? FormatFigure("vs_baseline", *vs.mean) : std::string("–")) + " |";
+      const Paired* p = paired(scene, v);
+      ablation += " " + (vs.mean ? FormatFigure("vs_baseline", *vs.mean) + " (" + Fixed(100.0 * p->common, 0) + " %)" : std::string("–")) + " |";
       if (vs.mean) ratios[v].push_back(*vs.mean);
     }
     ablation += "\n";
@@ -416,7 +486,9 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
     for (double x : rs) s += x;
     ablation += " | " + (rs.empty() ? std::string("–") : FormatFigure("vs_baseline", s / rs.size())) + " |";
   }
-  ablation += "\n";
+  ablation += "\n\nvs baseline: the variant's SE(3) ATE RMSE against the baseline's, both over the frames both "
+              "runs tracked (in brackets: their share of the variant's tracked frames); the RMSE columns are each "
+              "run's own, over the frames it tracked.\n";
   WriteFileAtomic(out("ablation.md"), ablation);
 
   // Walls and rooms (as `mhslam eval table --kind walls|rooms`).
@@ -480,7 +552,11 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
         if (x.mean) f[name] = {{"mean", *x.mean}, {"std", *x.std}};
       }
       const Value vs = value(scene, v, "vs_baseline");
-      if (vs.mean && v != "baseline") f["vs_baseline"] = {{"mean", *vs.mean}};
+      if (vs.mean && v != "baseline") {
+        const Paired* p = paired(scene, v);
+        f["vs_baseline"] = {{"mean", *vs.mean}, {"common_share", p->common}, {"rmse_common_m", p->mine_m},
+                            {"baseline_rmse_common_m", p->base_m}};
+      }
       jcells.push_back({{"scene", scene}, {"variant", v}, {"runs", rs->size()}, {"figures", f}});
     }
   }

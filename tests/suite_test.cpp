@@ -144,7 +144,23 @@ struct FakeRun {
   double rmse = 0.1, tracked = 1.0;
   std::optional<double> wall_angle, room_recall;
   bool failed = false;
+  // the frames tracked (of 24, 0.1 s apart) and their position errors; empty: all 24 at `rmse`
+  std::vector<std::pair<int, double>> poses;
 };
+
+// A zigzag walk in the x-z plane, a frame every 0.1 s; an estimate frame i off by err
+// along y, in the sign pattern + - - + (no net shift or turn, so the SE(3) alignment over
+// any run of whole groups of four leaves every error at err).
+std::string LineTum(const std::vector<std::pair<int, double>>& poses) {
+  std::string s;
+  for (const auto& [i, err] : poses) {
+    const double sign = (i % 4 == 0 || i % 4 == 3) ? 1.0 : -1.0;
+    char line[128];
+    std::snprintf(line, sizeof(line), "%.3f %.3f %.6f %.3f 0 0 0 1\n", 0.1 * i, 0.5 * i, sign * err, 0.3 * (i % 2));
+    s += line;
+  }
+  return s;
+}
 
 FakeRun Fake(const std::string& scene, const std::string& variant, int seed, double rmse, double tracked = 1.0,
              std::optional<double> wall_angle = std::nullopt, std::optional<double> room_recall = std::nullopt,
@@ -162,6 +178,13 @@ void WriteFakeRun(const std::string& dir, const FakeRun& r) {
   if (r.failed) job["error"] = "run exited with status 1";
   WriteFileAtomic((run / "job.json").string(), job.dump());
   if (r.failed) return;
+  std::vector<std::pair<int, double>> truth, poses = r.poses;
+  for (int i = 0; i < 24; ++i) truth.emplace_back(i, 0.0);
+  if (poses.empty()) {
+    for (int i = 0; i < 24; ++i) poses.emplace_back(i, r.rmse);
+  }
+  WriteFileAtomic((run.parent_path() / "groundtruth.txt").string(), LineTum(truth));
+  WriteFileAtomic((run / "trajectory.txt").string(), LineTum(poses));
   Json m = {{"sequence", r.scene}, {"mode", r.variant}, {"tracked_ratio", r.tracked}, {"path_length_m", 10.0}};
   m["ate"] = {{"se3", {{"rmse", r.rmse}, {"std", r.rmse / 2}}}, {"se3_percent_of_path", 10.0 * r.rmse}};
   m["walls"] = {{"map", r.wall_angle ? 2 : 0}, {"truth", nullptr}, {"lidar", nullptr}};
@@ -218,9 +241,48 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   // Table II: mean ± std over the seeds, the better mode in bold; the ablation against the baseline.
   const std::string ate = ReadFile(tmp.File("out/ate.md"));
   EXPECT_THAT(ate, HasSubstr("| wall | 0.120 ± 0.028 | 0.060 | **0.100 ± 0.014** | 0.050 |"));
-  EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % | 0.190 | -5.0 % |"));
+  EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % (100 %) | 0.190 | -5.0 % (100 %) |"));
   EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
   EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 4 of 7 failed."));
+}
+
+TEST(SuiteMerge, ModesAreComparedOverTheFramesBothTracked) {
+  TempDir tmp;
+  const Profile p = ParseProfile(TwoSceneProfile(), tmp.File("test.yaml"));
+  const std::string dir = tmp.File("a");
+  // wall: the baseline tracks all 24 frames, 2 cm off on the first 12 and 30 cm on the
+  // rest; the semantic run is lost after frame 11 and 1 cm off before. Their own RMSEs
+  // (0.150 against 0.010) would call the semantic run 93 % better; over the 12 frames
+  // both tracked it is 50 % better.
+  FakeRun base = Fake("wall", "baseline", 1, 0.150), sem = Fake("wall", "semantic", 1, 0.010, 0.5, 0.5);
+  for (int i = 0; i < 24; ++i) base.poses.emplace_back(i, i < 12 ? 0.02 : 0.30);
+  for (int i = 0; i < 12; ++i) sem.poses.emplace_back(i, 0.01);
+  WriteFakeRun(dir, base);
+  WriteFakeRun(dir, sem);
+  // corridor: the semantic run tracks frames 4..23 at 5 cm, the baseline 0..15 at 4 cm:
+  // over frames 4..15, +25 %.
+  FakeRun cb = Fake("corridor", "baseline", 1, 0.04), cs = Fake("corridor", "semantic", 1, 0.05, 0.8, 0.8, 1.0);
+  for (int i = 0; i < 16; ++i) cb.poses.emplace_back(i, 0.04);
+  for (int i = 4; i < 24; ++i) cs.poses.emplace_back(i, 0.05);
+  WriteFakeRun(dir, cb);
+  WriteFakeRun(dir, cs);
+  MergeOptions mo;
+  mo.plots = false;
+  mo.quiet = true;
+  const MergeOutcome outcome = MergeSuite({dir}, tmp.File("out"), &p, mo);
+  const std::string ablation = ReadFile(tmp.File("out/ablation.md"));
+  EXPECT_THAT(ablation, HasSubstr("| wall | 0.150 | 0.010 | -50.0 % (100 %) |"));
+  EXPECT_THAT(ablation, HasSubstr("| corridor | 0.040 | 0.050 | +25.0 % (60 %) |"));
+  EXPECT_THAT(::testing::PrintToString(outcome.gate_failures), HasSubstr("corridor semantic vs_baseline = +25.0 % > +2.0 %"));
+  // over both scenes: (0.01 + 0.05) against (0.02 + 0.04), each over its common frames
+  EXPECT_THAT(::testing::PrintToString(outcome.gate_failures), HasSubstr("mean of 2 scenes semantic vs_baseline = +0.0 % > -5.0 %"));
+  const Json summary = Json::parse(ReadFile(tmp.File("out/summary.json")));
+  for (const Json& c : summary["cells"]) {
+    if (c["scene"] == "corridor" && c["variant"] == "semantic") {
+      EXPECT_NEAR(c["figures"]["vs_baseline"]["common_share"].get<double>(), 0.6, 1e-12);
+      EXPECT_NEAR(c["figures"]["vs_baseline"]["baseline_rmse_common_m"].get<double>(), 0.04, 1e-9);
+    }
+  }
 }
 
 TEST(SuiteMerge, FailedAndMissingRunsFailTheirGatesAndPiecesMergeAcrossFolders) {
