@@ -43,6 +43,14 @@ int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observa
         ++used;
       }
       if (used < 3) return 0;
+      if (options.centre_prior) {
+        // r = C_prior - C; C = -R^T t moves by -R^T rho under the update (rho, phi)
+        const Eigen::Matrix3d Rt = T_c_w->linear().transpose();
+        const Eigen::Vector3d r = *options.centre_prior - T_c_w->inverse().translation();
+        const double w = 1.0 / (options.centre_prior_sigma_m * options.centre_prior_sigma_m);
+        H.topLeftCorner<3, 3>().noalias() += w * Rt.transpose() * Rt;
+        g.head<3>().noalias() += w * Rt.transpose() * r;
+      }
       const Vector6d delta = H.ldlt().solve(-g);
       if (!delta.allFinite()) return 0;
       *T_c_w = ExpSE3(delta) * *T_c_w;

@@ -3,6 +3,7 @@
 // Ceres local bundle adjustment over keyframes, map points and markers.
 #pragma once
 
+#include <optional>
 #include <vector>
 
 #include "slam/frame.h"
@@ -22,6 +23,11 @@ struct PoseOptimizationOptions {
   double chi2 = 5.991;   // 95 % of chi-square, 2 DoF
   int rounds = 4;
   int iterations = 10;   // per round
+  // A prior on the camera centre (world, metres) with this sigma, if set: holds the
+  // translation where the points leave it free (points at one depth trade a sideways
+  // step for a turn).
+  std::optional<Eigen::Vector3d> centre_prior;
+  double centre_prior_sigma_m = 0.01;
 };
 
 // Refines T_c_w; returns the number of inliers.

@@ -96,8 +96,8 @@ void SlamOptions::Check() const {
     throw InputError("loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0");
   }
   if (!(frame_to_frame_max_s >= 0.0) || frame_to_frame_min_inliers < 6 || !(frame_to_frame_radius_px > 0.0) ||
-      !(frame_to_frame_keyframe_s >= 0.0)) {
-    throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px > 0");
+      !(frame_to_frame_keyframe_s >= 0.0) || !(frame_to_frame_centre_sigma_m > 0.0)) {
+    throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px and _centre_sigma_m > 0");
   }
   if (!(backtrack_max_s >= 0.0) || !(backtrack_delay_s >= 0.0) || backtrack_min_inliers < 6) {
     throw InputError("backtrack_max_s and _delay_s must be >= 0, backtrack_min_inliers >= 6");
@@ -596,7 +596,12 @@ struct System::Impl {
     }
     if (static_cast<int>(obs.size()) < opt.frame_to_frame_min_inliers) return false;
     Pose3 T = pred;
-    OptimizePose(cam, &obs, &T);
+    // The camera centre held near where the smoothed velocity takes it: the points at
+    // guessed depths cannot tell a sideways step from a turn.
+    PoseOptimizationOptions po;
+    po.centre_prior = last_T_c_w.inverse().translation() + world_velocity * std::max(0.0, stamp - last_tracked_stamp);
+    po.centre_prior_sigma_m = opt.frame_to_frame_centre_sigma_m;
+    OptimizePose(cam, &obs, &T, po);
     int inliers = 0;
     X_of->assign(f.size(), std::nullopt);
     for (size_t k = 0; k < obs.size(); ++k) {

@@ -143,6 +143,7 @@ struct SlamOptions {
   int frame_to_frame_min_inliers = 20;
   double frame_to_frame_radius_px = 20.0;
   double frame_to_frame_keyframe_s = 0.2;
+  double frame_to_frame_centre_sigma_m = 0.01;  // prior on the camera centre (see TrackFrameToFrame)
   // Tracking backwards: when tracking starts or resumes (initialisation, relocalisation),
   // the frames not tracked just before it (at most backtrack_max_s of them) are tracked
   // again in reverse order, from the resumed pose against the map, once the map has

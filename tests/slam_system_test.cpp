@@ -242,6 +242,50 @@ TEST(OptimizePose, RecoversAKnownPoseWithOutliers) {
   EXPECT_LT(RotationAngle(T.linear() * truth.linear().transpose()), 0.002);
 }
 
+// Frame-to-frame tracking's case: the points of a small textured patch placed at a
+// guessed depth (up to twice off) along the previous view's bearings, the camera turning
+// 3 degrees while it steps 1 cm sideways (on the arc a mounted camera turns on). On the points alone the pose
+// takes a wrong step to fit the wrong depths; with the centre prior where the camera's
+// motion takes it, the turn and the step are both recovered.
+TEST(OptimizePose, ACentrePriorHoldsTheStepThatGuessedDepthsLeaveFree) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  const Pose3 prev = Pose3::Identity();
+  Pose3 truth = Pose3::Identity();
+  truth.linear() = Eigen::AngleAxisd(3.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d centre(0.01, 0.0, 0.0);
+  truth.translation() = -truth.linear() * centre;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::vector<PoseObservation> obs;
+  for (int i = 0; i < 40; ++i) {
+    // true, in the previous camera: a textured patch 20 degrees across, 1-3 m deep
+    const Eigen::Vector3d X(0.35 * u(rng), 0.35 * u(rng), 2.0 + 1.0 * u(rng));
+    PoseObservation o;
+    o.X_w = prev.inverse() * (X / X.z() * 2.0);  // guessed at depth 2
+    o.uv = cam.Project(truth * X) + Eigen::Vector2d(noise(rng), noise(rng));
+    o.inv_sigma2 = 0.25;  // a guessed depth: twice the pixel sigma
+    obs.push_back(o);
+  }
+  auto solve = [&](bool prior) {
+    std::vector<PoseObservation> o = obs;
+    Pose3 T = prev;
+    PoseOptimizationOptions po;
+    if (prior) po.centre_prior = centre;
+    OptimizePose(cam, &o, &T, po);
+    return T;
+  };
+  const Pose3 free = solve(false), held = solve(true);
+  const double free_step = (free.inverse().translation() - centre).norm();
+  const double held_step = (held.inverse().translation() - centre).norm();
+  RecordProperty("centre_error_free_m", std::to_string(free_step));
+  RecordProperty("centre_error_held_m", std::to_string(held_step));
+  EXPECT_LT(held_step, 0.008);
+  EXPECT_LT(RotationAngle(held.linear() * truth.linear().transpose()), 0.3 * M_PI / 180.0);
+  EXPECT_GT(free_step, 4.0 * held_step);  // 6.6 cm against 5 mm when this was written
+}
+
 // The whole run on the rendered marker wall (frontal and oblique markers at 1-2 m).
 class SlamRun : public ::testing::Test {
  protected:
