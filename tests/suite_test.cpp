@@ -374,11 +374,16 @@ TEST(SuiteEndToEnd, DisablingTheRoomFactorTripsTheSeq04Gate) {
   TempDir tmp;
   std::string out, err;
   const std::string cache = std::string(MHSLAM_TEST_CACHE) + "/suite_sequences";
-  const int rc = RunCli("suite --profile ci --scenes seq04 --variants semantic --variant-flags semantic=--no-rooms -o " +
-                            Quoted(tmp.File("worse")) + " --cache " + Quoted(cache) + " --no-plots -q",
+  const int rc = RunCli("suite --profile ci --scenes seq04 --variants baseline semantic --variant-flags semantic=--no-rooms -o " +
+                            Quoted(tmp.File("worse")) + " --cache " + Quoted(cache) + " --jobs 2 --no-plots -q",
                         &out, &err);
   EXPECT_EQ(rc, 3) << err;
   EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic room_recall_min: not measured"));
+  // and the accuracy with it: without its room (the corridor's parallel walls) the
+  // semantic run is worse than the baseline over the frames both tracked, past the
+  // profile's +25 % (+69 % when this was written, against -7 % with the room)
+  EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic vs_baseline = +"));
+  EXPECT_THAT(err, ::testing::Not(HasSubstr("seq04 baseline")));
 }
 
 }  // namespace
