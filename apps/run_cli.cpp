@@ -56,6 +56,9 @@ void AddRunCommand(CLI::App& app) {
                "semantic mode: walls only, no room nodes (ablation)");
   cmd->add_flag("--no-room-structure", [a](int64_t) { a->options.slam.room_layer.structure = false; },
                "semantic mode: room nodes without the parallel/perpendicular wall factors (ablation)");
+  cmd->add_option("--room-structure-sigma", a->options.slam.room_layer.sigma_structure_deg,
+                  "semantic mode: sigma of the parallel/perpendicular wall factors, degrees")
+      ->capture_default_str();
   cmd->add_flag("--point-plane", [a](int64_t) { a->options.slam.walls.point_on_wall = true; },
                "semantic mode: also tie the map points on a wall to its plane (point-on-wall factors; ablation)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");

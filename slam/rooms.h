@@ -28,7 +28,11 @@ struct RoomOptions {
   double sigma_centre_m = 0.02;      // wall-to-room factor, per axis
   double centre_chi2 = 7.815;        // its Huber threshold (3 DoF)
   bool structure = true;             // parallel opposite walls, perpendicular pairs
-  double sigma_structure_deg = 1.0;
+  // Parallelism's sigma: of the order of the walls' own normal errors (the markers', a
+  // few degrees), so that a wall mapped off its markers' plane is not held against
+  // them; at 1 deg a wall mapped 10 deg off pulled the map with it (seq01's ci cut:
+  // semantic +62 % against the baseline, at 3 deg -39 %).
+  double sigma_structure_deg = 3.0;
   void Check() const;  // throws InputError
 };
 

@@ -18,13 +18,14 @@ variants:
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
   point_plane: {run: [--mode, semantic, --point-plane], about: "walls and rooms plus point-on-wall factors for the map points on the walls"}
 default_variants: [baseline, semantic]
-# vs_baseline compares the two modes over the frames both runs tracked. No gate on the
-# mean over all scenes at this commit: on these single-seed cuts the semantic layer's
-# effect swings by tens of percent with any edit that moves a run (corridor_small -22 %
-# at 51d1121, +41 % here; seq01 -6 % then, +62 % here, where the walls-only and the
-# paper's-factors-only variants give -39 % and -17 %: the room-structure factor on a wall
-# mapped 10 deg off); the mean carries those swings (+11 % here). The per-scene bounds
+# vs_baseline compares the two modes over the frames both runs tracked. On these
+# single-seed cuts the semantic layer's effect swings by tens of percent with edits that
+# move a run (corridor_small -22 % at 51d1121, +41 % at 4bda408 with the room-structure
+# factor's sigma at 1 deg, +4 % here at 3 deg; seq01 -6 %, +62 %, -39 %), so the bounds
 # below are regression bounds on this commit's figures, not the accuracy targets.
+overall_gates:
+  # the summed RMSEs of the eight scenes over their common frames: -3.6 % here
+  semantic: {vs_baseline: 0.05}
 scenes:
   # Figures at the commit that set these bounds (SE(3) ATE RMSE, tracked share, semantic
   # against the baseline over the frames both tracked, that share) above each scene.
@@ -35,29 +36,29 @@ scenes:
       baseline: {ate_rmse_m: 0.25, tracked_min: 0.85}
       semantic: {ate_rmse_m: 0.22, tracked_min: 0.85, vs_baseline: 0.05, wall_angle_median_deg: 3.0,
                  wall_offset_median_m: 0.08}
-  # 0.076 m 95.0 % | semantic 0.107 m (+41 %), 3 walls 1.6 deg / 3.5 cm, the corridor's
-  # centre 4.7 cm | walls only 0.064 m (-16 %) | the paper's factors only 0.064 m (-16 %) |
-  # + point-on-wall 0.073 m (-3 %), walls 6.5 deg / 5.6 cm
+  # 0.076 m 95.0 % | semantic 0.079 m (+4 %), 3 walls 3.1 deg / 2.9 cm, the corridor's
+  # centre 4.6 cm | walls only 0.064 m (-16 %) | the paper's factors only 0.064 m (-16 %) |
+  # + point-on-wall 0.051 m (-32 %), walls 6.1 deg / 4.2 cm
   - name: corridor_small
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs, point_plane]
     gates:
       baseline: {ate_rmse_m: 0.15, tracked_min: 0.90}
-      semantic: {ate_rmse_m: 0.20, tracked_min: 0.90, vs_baseline: 0.55, wall_angle_median_deg: 3.0,
+      semantic: {ate_rmse_m: 0.15, tracked_min: 0.90, vs_baseline: 0.15, wall_angle_median_deg: 4.0,
                  wall_offset_median_m: 0.05, wall_recall_min: 0.375, wall_precision_min: 1.0,
                  room_recall_min: 1.0, room_centre_median_m: 0.07}
       walls: {ate_rmse_m: 0.12, vs_baseline: 0.05, wall_recall_min: 0.375, wall_precision_min: 1.0}
       rooms_eqs: {ate_rmse_m: 0.12, vs_baseline: 0.05, room_recall_min: 1.0, room_centre_median_m: 0.05}
       point_plane: {ate_rmse_m: 0.15, wall_angle_median_deg: 8.0, wall_offset_median_m: 0.08,
                     wall_recall_min: 0.375, wall_precision_min: 1.0}
-  # 0.165 m 91.7 % | semantic 0.266 m (+62 %), 1 of 10 walls (10 deg / 16 cm), 1 of 2 rooms
+  # 0.165 m 91.7 % | semantic 0.100 m (-39 %), 2 of 10 walls (9.2 deg / 10 cm), 1 of 2 rooms
   - name: seq01
     fps: 15
     end: 40
     gates:
       baseline: {ate_rmse_m: 0.30, tracked_min: 0.85}
-      semantic: {ate_rmse_m: 0.40, tracked_min: 0.85, vs_baseline: 0.75, wall_recall_min: 0.1, room_recall_min: 0.5}
-  # 0.082 m 78.7 % | semantic 0.082 m (+0 %), 2 of 10 walls, 1 of 2 rooms
+      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 0.2, room_recall_min: 0.5}
+  # 0.082 m 78.7 % | semantic 0.068 m (-17 %), 2 of 10 walls (7.9 deg / 9 cm), 1 of 2 rooms
   - name: seq02
     fps: 15
     end: 40
@@ -71,20 +72,20 @@ scenes:
     gates:
       baseline: {ate_rmse_m: 1.0, tracked_min: 0.3}
       semantic: {ate_rmse_m: 1.0, tracked_min: 0.3, vs_baseline: 0.25}
-  # 0.410 m 30.0 % (lost at the first door for good) | semantic 0.382 m 32.1 % (-7 %, 92 %),
-  # 3 walls 6.8 deg / 11 cm, 1 of 2 rooms, centre 4 cm | walls only 0.722 m (+69 %) | the
-  # paper's factors only 0.722 m (+69 %)
+  # 0.410 m 30.0 % (lost at the first door for good) | semantic 0.370 m 30.3 % (-6 %, 96 %),
+  # no wall within the match bounds, 1 of 2 rooms, centre 23 cm | walls only 0.722 m
+  # (+69 %) | the paper's factors only 0.722 m (+69 %)
   - name: seq04
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs]
     gates:
       baseline: {ate_rmse_m: 1.0, tracked_min: 0.25}
       semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, room_recall_min: 0.5,
-                 room_centre_median_m: 0.15}
+                 room_centre_median_m: 0.30}
       walls: {ate_rmse_m: 1.5, tracked_min: 0.25}
       rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 0.5, room_centre_median_m: 0.2}
   # 0.078 m 50.7 % (lost at 12 s facing a wall close up, at the end of the first aisle) |
-  # semantic 0.076 m (-3 %)
+  # semantic 0.080 m (+3 %)
   - name: seq05
     fps: 15
     end: 40
@@ -92,7 +93,7 @@ scenes:
       baseline: {ate_rmse_m: 0.15, tracked_min: 0.45}
       semantic: {ate_rmse_m: 0.15, tracked_min: 0.45, vs_baseline: 0.15}
   # 0.732 m 48.3 % (lost at 19 s, the first corner; a map 13 % too large: Sim(3) 0.15 m) |
-  # semantic 0.737 m (+1 %)
+  # semantic 0.759 m (+4 %), 2 of 22 walls (0.9 deg / 5 cm)
   - name: seq06
     fps: 15
     end: 40
