@@ -643,6 +643,9 @@ struct System::Impl {
     prev_frame = std::move(pf);
   }
 
+  // T_c_w of a tracked frame through its reference keyframe's current pose.
+  Pose3 CameraPose(const FrameResult& r) const { return r.T_c_ref * map.keyframe(r.reference_keyframe).T_c_w; }
+
   // ------------------------------------------------------------ tracking backwards
   struct UntrackedFrame {
     size_t result;  // into results
@@ -695,15 +698,12 @@ struct System::Impl {
     if (resume.state != TrackState::kTracking || resume.reference_keyframe < 0 || b.frames.empty()) return;
     const auto saved = std::make_tuple(last_T_c_w, velocity, last_matches, last_tracked_stamp, ref_kf, local_kfs,
                                        local_points, local_kf_set, held_markers);
-    auto pose_of = [&](const FrameResult& r) {
-      return (r.T_c_ref * map.keyframe(r.reference_keyframe).T_c_w);
-    };
-    last_T_c_w = pose_of(resume);
+    last_T_c_w = CameraPose(resume);
     velocity.reset();
     if (b.resume_result + 1 < results.size()) {
       const FrameResult& next = results[b.resume_result + 1];
       if (next.state == TrackState::kTracking && next.reference_keyframe >= 0 && next.index == resume.index + 1) {
-        velocity = Orthonormalised(last_T_c_w * pose_of(next).inverse());  // the motion from next to resume
+        velocity = Orthonormalised(last_T_c_w * CameraPose(next).inverse());  // the motion from next to resume
       }
     }
     last_tracked_stamp = b.resume_stamp;
@@ -1742,7 +1742,7 @@ void System::LoadMap(Map map) {
 
 Pose3 System::FramePose(const FrameResult& r) const {
   if (r.reference_keyframe < 0) return r.T_w_c;
-  return (r.T_c_ref * impl_->map.keyframe(r.reference_keyframe).T_c_w).inverse();
+  return impl_->CameraPose(r).inverse();
 }
 
 const FrameResult& System::Track(int index, double stamp, FrameFeatures features) {
