@@ -57,6 +57,8 @@ const char* TextureFamilyName(TextureFamily family) {
     case TextureFamily::kNoise: return "noise";
     case TextureFamily::kCeiling: return "ceiling";
     case TextureFamily::kFloorTiles: return "tiles";
+    case TextureFamily::kPanelling: return "panelling";
+    case TextureFamily::kSpeckle: return "speckle";
   }
   return "?";
 }
@@ -64,7 +66,8 @@ const char* TextureFamilyName(TextureFamily family) {
 std::optional<TextureFamily> ParseTextureFamily(const std::string& name) {
   for (TextureFamily f : {TextureFamily::kPlaster, TextureFamily::kPosters, TextureFamily::kDoor,
                           TextureFamily::kBrick, TextureFamily::kWood, TextureFamily::kNoise,
-                          TextureFamily::kCeiling, TextureFamily::kFloorTiles}) {
+                          TextureFamily::kCeiling, TextureFamily::kFloorTiles, TextureFamily::kPanelling,
+                          TextureFamily::kSpeckle}) {
     if (name == TextureFamilyName(f)) return f;
   }
   return std::nullopt;

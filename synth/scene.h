@@ -29,7 +29,7 @@ enum class WallSide { kSouth, kNorth, kWest, kEast };
 const char* WallSideName(WallSide side);
 std::optional<WallSide> ParseWallSide(const std::string& name);
 
-enum class TextureFamily { kPlaster, kPosters, kDoor, kBrick, kWood, kNoise, kCeiling, kFloorTiles };
+enum class TextureFamily { kPlaster, kPosters, kDoor, kBrick, kWood, kNoise, kCeiling, kFloorTiles, kPanelling, kSpeckle };
 const char* TextureFamilyName(TextureFamily family);
 std::optional<TextureFamily> ParseTextureFamily(const std::string& name);
 

@@ -20,7 +20,7 @@ Material ReadMaterial(Node n) {
   n.ExpectMap();
   Material m;
   m.name = n.Required<std::string>("name");
-  n.GetEnum<TextureFamily>("family", &m.family, ParseTextureFamily, "plaster, posters, door, brick, wood, noise, ceiling, tiles");
+  n.GetEnum<TextureFamily>("family", &m.family, ParseTextureFamily, "plaster, posters, door, brick, wood, noise, ceiling, tiles, panelling, speckle");
   n.Get("color", &m.color);
   n.Get("contrast", &m.contrast);
   n.Get("tile_m", &m.tile_m);
@@ -266,7 +266,9 @@ std::vector<Material> DefaultMaterials() {
           make("wood", TextureFamily::kWood, {0.60, 0.45, 0.30}, 1.5, 15),
           make("noise", TextureFamily::kNoise, {0.55, 0.55, 0.55}, 1.0, 16),
           make("ceiling", TextureFamily::kCeiling, {0.85, 0.85, 0.84}, 1.2, 17),
-          make("floor", TextureFamily::kFloorTiles, {0.45, 0.44, 0.42}, 1.2, 18)};
+          make("floor", TextureFamily::kFloorTiles, {0.45, 0.44, 0.42}, 1.2, 18),
+          make("panelling", TextureFamily::kPanelling, {0.62, 0.47, 0.32}, 1.5, 19),
+          make("speckle", TextureFamily::kSpeckle, {0.60, 0.58, 0.55}, 1.0, 20)};
 }
 
 Scene ParseScene(const std::string& text, const std::string& name) {

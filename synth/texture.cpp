@@ -121,6 +121,82 @@ inline int FloorLog2(float x) {
   return static_cast<int>((bits >> 23) & 0xff) - 127;
 }
 
+// Wood panelling ("panelling"): horizontal boards (kBoardRows a tile, 15 cm for a 1.5 m
+// tile) in lengths of a third to a whole tile with staggered butt joints, each board its
+// own shade and grain phase, dark seams between them and a few knots. The grain alone
+// ("wood") is stripes without corners: a room in it left ORB 60-240 keypoints a frame at
+// 1 m (seq04), where real panelling has its joints and knots.
+cv::Mat Panelling(cv::RNG& rng, int size, const Eigen::Vector3d& color, float k) {
+  constexpr int kBoardRows = 10;
+  const cv::Mat warp = Fbm(rng, size, 4, 4);
+  const double row_h = static_cast<double>(size) / kBoardRows;
+  const int seam = std::max(2, size / 256);  // 6 mm for a 1.5 m tile
+  cv::Mat lum(size, size, CV_32F);
+  for (int r = 0; r < kBoardRows; ++r) {
+    // butt joints of this row from a random first one on, the last board wrapping round
+    // to it: every board a third of a tile long at least
+    std::vector<int> joints;
+    for (int x = rng.uniform(0, size); joints.empty() || x < joints.front() + size - size / 3;
+         x += rng.uniform(size / 3, size + 1))
+      joints.push_back(x);
+    std::vector<float> shade(joints.size()), phase(joints.size());
+    for (size_t b = 0; b < joints.size(); ++b) {
+      shade[b] = 1.0f + k * rng.uniform(-0.2f, 0.2f);
+      phase[b] = rng.uniform(0.0f, 2.0f * static_cast<float>(M_PI));
+    }
+    const int y0 = static_cast<int>(std::lround(r * row_h)), y1 = static_cast<int>(std::lround((r + 1) * row_h));
+    for (int y = y0; y < y1; ++y) {
+      float* row = lum.ptr<float>(y);
+      const float* w = warp.ptr<float>(y);
+      const bool in_seam = y - y0 < seam;
+      for (int x = 0; x < size; ++x) {
+        // the board under x: the last joint at or before it (modulo the tile)
+        const int xs = x < joints.front() ? x + size : x;
+        size_t b = 0;
+        while (b + 1 < joints.size() && joints[b + 1] <= xs) ++b;
+        const int from_joint = xs - joints[b];
+        if (in_seam || from_joint < seam) {
+          row[x] = 0.32f;
+          continue;
+        }
+        const float t = static_cast<float>(y - y0) / static_cast<float>(row_h) * 2.0f * static_cast<float>(M_PI) * 2.5f +
+                        phase[b] + 5.0f * w[x];
+        row[x] = shade[b] * (1.0f + k * 0.10f * std::sin(t));
+      }
+    }
+  }
+  const int knots = 4 + rng.uniform(0, 5);
+  for (int n = 0; n < knots; ++n) {
+    const int rx = rng.uniform(size / 160, size / 60), ry = std::max(2, rx * 2 / 3);
+    const int margin = 2 * rx + 2;  // inside the tile, so it still tiles exactly
+    const cv::Point c(rng.uniform(margin, size - margin), rng.uniform(margin, size - margin));
+    for (int ring = 3; ring >= 1; --ring) {  // lighter rings round a dark heart
+      cv::ellipse(lum, c, cv::Size(rx * ring / 2 + 1, ry * ring / 2 + 1), 0.0, 0.0, 360.0,
+                  cv::Scalar(0.45f + 0.17f * (ring - 1)), cv::FILLED);
+    }
+  }
+  lum += k * 0.05f * Fbm(rng, size, 64, 3);
+  return Colorise(lum, color);
+}
+
+// Speckled stone ("speckle", terrazzo- or granite-like): mottled fBm with hard-edged
+// dark and light grains of about 1 % of a tile. Smooth fBm alone ("noise") has no corners
+// at pixel scale: ORB finds none in a wall of it filling the view at 1.2 m.
+cv::Mat Speckle(cv::RNG& rng, int size, const Eigen::Vector3d& color, float k) {
+  cv::Mat lum = 1.0f + k * 0.2f * Fbm(rng, size, 8, 4);
+  const cv::Mat grains = TileNoise(rng, size, std::max(4, size / 10));
+  for (int y = 0; y < size; ++y) {
+    float* row = lum.ptr<float>(y);
+    const float* g = grains.ptr<float>(y);
+    for (int x = 0; x < size; ++x) {
+      if (g[x] > 0.45f) row[x] -= k * 0.35f;
+      else if (g[x] < -0.55f) row[x] += k * 0.25f;
+    }
+  }
+  lum += k * 0.04f * Fbm(rng, size, 64, 3);
+  return Colorise(lum, color);
+}
+
 }  // namespace
 
 Eigen::Vector3f Texture::Sample(float u, float v, float texels_per_sample) const {
@@ -162,7 +238,7 @@ Texture MakeMaterialTexture(const Material& m, int size) {
       img = Colorise(lum, m.color);
       break;
     }
-    case TextureFamily::kNoise: {  // feature-rich
+    case TextureFamily::kNoise: {  // mottled, smooth: corners only where it is seen from afar
       cv::Mat lum = 1.0f + k * 0.45f * Fbm(rng, size, 16, 5);
       img = Colorise(lum, m.color);
       break;
@@ -198,6 +274,8 @@ Texture MakeMaterialTexture(const Material& m, int size) {
       img = Colorise(lum, m.color);
       break;
     }
+    case TextureFamily::kPanelling: img = Panelling(rng, size, m.color, k); break;
+    case TextureFamily::kSpeckle: img = Speckle(rng, size, m.color, k); break;
     case TextureFamily::kDoor: {
       cv::Mat lum = 1.0f + k * 0.05f * Fbm(rng, size, 8, 4);
       cv::rectangle(lum, cv::Rect(size / 8, size / 10, size * 3 / 4, size * 4 / 5), cv::Scalar(0.75), size / 64);

@@ -1,6 +1,7 @@
 // The SLAM's input and marker front end: real photos with published corners, rendered
 // frames with exact marker poses, and the sequence folder reader.
 #include <filesystem>
+#include <map>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -9,6 +10,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "slam/marker_detector.h"
+#include "slam/orb_extractor.h"
 #include "slam/room_dictionary.h"
 #include "slam/sequence.h"
 #include "slam/undistort.h"
@@ -109,6 +111,48 @@ TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
   EXPECT_EQ(resolvable, checked);          // one of the two IPPE solutions is the truth
   EXPECT_EQ(unambiguous_right, unambiguous);  // the trusted ones are right
   EXPECT_GT(unambiguous, 0);
+}
+
+// The texture families as the front end sees them: a wall of each filling the view at
+// 1.2 m (1 sample a pixel, the default sensor model), ORB keypoints counted. Plaster,
+// wood grain and smooth noise are the feature-poor end (a seq04 room in wood grain, seq05's
+// noise wall seen close: tracking lost); wood panelling (joints, knots) and speckled stone
+// (hard-edged grains) are their trackable counterparts.
+TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
+  using namespace mhslam::synth;
+  const OrbExtractor orb;
+  std::map<std::string, size_t> count;
+  for (const char* family : {"plaster", "wood", "noise", "posters", "brick", "panelling", "speckle"}) {
+    SCOPED_TRACE(family);
+    Scene scene = ParseScene(std::string(R"(name: wall
+materials:
+  - {name: m, family: )") + family + R"(, color: [0.62, 0.50, 0.40], tile_m: 1.5, seed: 7}
+spaces:
+  - {id: room, min: [0, 0], max: [6, 3], height: 2.7, materials: {walls: m}}
+trajectory:
+  heading: hold
+  hold_heading_deg: 90
+  mount_height: 1.2
+  mount_forward: 0.0
+  trot_amplitude: 0
+  waypoints:
+    - [3.0, 1.8]
+)", "wall.yaml");
+    scene.render.spp = 1;
+    const SceneGeometry g = BuildGeometry(scene);
+    const Motion motion(scene.trajectory);
+    const Renderer renderer(scene, g);
+    cv::Mat grey;
+    cv::cvtColor(renderer.RenderFrame(motion, 0.0, 0), grey, cv::COLOR_BGR2GRAY);
+    count[family] = orb.Extract(grey).keypoints.size();
+  }
+  for (const auto& [family, n] : count) std::printf("%-9s %4zu ORB keypoints\n", family.c_str(), n);
+  for (const char* poor : {"plaster", "wood", "noise"}) EXPECT_LT(count[poor], 300u) << poor;
+  EXPECT_GT(count["brick"], 1000u);
+  EXPECT_GT(count["panelling"], 1000u);
+  EXPECT_GT(count["speckle"], 1000u);
+  EXPECT_GT(count["panelling"], 5 * count["wood"]);
+  EXPECT_GT(count["speckle"], 5 * count["noise"]);
 }
 
 TEST(Sequence, ReadsARenderedFolderLikeACamera) {
