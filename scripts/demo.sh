@@ -20,12 +20,30 @@ fi
 
 bash scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli >/dev/null
-cmake --build build -j"$jobs" --target mhslam >/dev/null
-mhslam=$repo/build/apps/mhslam
-
 out=$repo/out/demo
 mkdir -p "$out"
+# The build's progress as one line on a terminal (a line every 10 % otherwise); its
+# whole output in build.log, and the end of it on stderr if it fails.
+log=$out/build.log
+echo "demo: building mhslam on $jobs cores (a first build takes minutes; log: $log)" >&2
+progress() {
+  awk -v tty="$1" '
+    match($0, /^\[ *[0-9]+%\]/) {
+      pct = substr($0, RSTART + 1, RLENGTH - 3) + 0
+      if (tty) { printf "\r\033[Kdemo: build %3d %%", pct > "/dev/stderr"; fflush("/dev/stderr") }
+      else if (pct >= last + 10) { printf "demo: build %3d %%\n", pct > "/dev/stderr"; last = pct }
+    }
+    END { if (tty) printf "\n" > "/dev/stderr" }'
+}
+tty=0
+[ -t 2 ] && tty=1
+if ! { cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli &&
+       cmake --build build -j"$jobs" --target mhslam; } 2>&1 | tee "$log" | progress "$tty"; then
+  echo "demo: the build failed; the end of $log:" >&2
+  tail -n 40 "$log" >&2
+  exit 1
+fi
+mhslam=$repo/build/apps/mhslam
 gt=$traj/fr2_desk_groundtruth.txt
 echo "demo: evaluating fr2_desk trajectories from $traj" >&2
 # evo_ape tum gt est --align
