@@ -33,6 +33,28 @@ struct Surface {
   float texels_per_metre = 1.0f;                              // base-level texels a metre
 };
 
+// Lights as the shading reads them: single precision, converted once, in structure-of-
+// arrays blocks of four (the last block padded with lights that add nothing).
+struct ShadingLights {
+  std::vector<float> x, y, z, intensity;
+  int count = 0;
+  ShadingLights() = default;
+  explicit ShadingLights(const std::vector<Light>& lights) : count(static_cast<int>(lights.size())) {
+    const size_t padded = (lights.size() + 3) / 4 * 4;
+    x.assign(padded, 0.0f);
+    y.assign(padded, 0.0f);
+    z.assign(padded, 1e3f);  // far above: a finite, ignored contribution
+    intensity.assign(padded, 0.0f);
+    for (size_t i = 0; i < lights.size(); ++i) {
+      const Eigen::Vector3f q = lights[i].position.cast<float>();
+      x[i] = q.x();
+      y[i] = q.y();
+      z[i] = q.z();
+      intensity[i] = static_cast<float>(lights[i].intensity);
+    }
+  }
+};
+
 struct PoseSample {
   Eigen::Matrix3f R;  // R_w_c
   Eigen::Vector3f p;  // p_w_c
@@ -46,8 +68,8 @@ struct Renderer::Impl {
   RTCScene rtc_scene = nullptr;
   std::vector<Surface> surfaces;  // by Embree primID
   std::vector<Texture> textures;
-  std::vector<std::vector<Light>> lights_by_space;
-  std::vector<Light> global_lights;
+  std::vector<ShadingLights> lights_by_space;
+  ShadingLights global_lights;
   // normalised undistorted coordinates at pixel corners (W+1) x (H+1), or empty
   std::vector<Eigen::Vector2f> undistort_grid;
   float cx = 0, cy = 0, inv_fx = 1, inv_fy = 1;  // pinhole, for the undistorted case
@@ -137,9 +159,9 @@ struct Renderer::Impl {
           }
         }
       }
-      lights_by_space.push_back(fixtures);
+      lights_by_space.emplace_back(fixtures);
     }
-    global_lights = scene.lighting.lights;
+    global_lights = ShadingLights(scene.lighting.lights);
     const auto dict = FindArucoDictionary(scene.marker_options.dictionary);
     for (const MarkerGeometry& mg : g.markers) {
       const double half = 0.5 * mg.size * (dict->cells() + 2.0 * scene.marker_options.margin_cells) / dict->cells();
@@ -229,22 +251,42 @@ struct Renderer::Impl {
 
   // Irradiance (relative units) at point p of primitive `prim`: ambient plus the
   // fixtures of its space (they shine downwards) and the global lights; no shadows.
+  // Four lights at a time, each by the operations (and in the order) of
+  //   d = light - p;  dist2 = |d|^2;  dn = d / sqrt(dist2);  cos_s = n . dn;
+  //   if (cos_s > 0) irradiance += I * cos_s * (0.3 + 0.7 * max(0, -dn.z)) / (dist2 + 0.25)
+  // with Eigen's sums of three (a0 + (a1 + a2)) and the lights added one by one in
+  // order, so the sum is the scalar loop's to the bit.
   float Irradiance(const Eigen::Vector3f& p, unsigned prim) const {
     const Surface& s = surfaces[prim];
     float irradiance = static_cast<float>(scene.lighting.ambient);
-    auto add = [&](const Light& l) {
-      const Eigen::Vector3f d = l.position.cast<float>() - p;
-      const float dist2 = d.squaredNorm();
-      const Eigen::Vector3f dn = d / std::sqrt(dist2);
-      const float cos_surface = s.normal.dot(dn);
-      if (cos_surface <= 0.0f) return;
-      const float cos_fixture = std::max(0.0f, -dn.z());
-      irradiance += static_cast<float>(l.intensity) * cos_surface * (0.3f + 0.7f * cos_fixture) / (dist2 + 0.25f);
+    const __m128 px = _mm_set1_ps(p.x()), py = _mm_set1_ps(p.y()), pz = _mm_set1_ps(p.z());
+    const __m128 nx = _mm_set1_ps(s.normal.x()), ny = _mm_set1_ps(s.normal.y()), nz = _mm_set1_ps(s.normal.z());
+    const __m128 zero = _mm_setzero_ps();
+    auto add = [&](const ShadingLights& L) {
+      for (int i = 0; i < L.count; i += 4) {
+        const __m128 dx = _mm_sub_ps(_mm_loadu_ps(&L.x[static_cast<size_t>(i)]), px);
+        const __m128 dy = _mm_sub_ps(_mm_loadu_ps(&L.y[static_cast<size_t>(i)]), py);
+        const __m128 dz = _mm_sub_ps(_mm_loadu_ps(&L.z[static_cast<size_t>(i)]), pz);
+        const __m128 dist2 = _mm_add_ps(_mm_mul_ps(dx, dx), _mm_add_ps(_mm_mul_ps(dy, dy), _mm_mul_ps(dz, dz)));
+        const __m128 r = _mm_sqrt_ps(dist2);
+        const __m128 ux = _mm_div_ps(dx, r), uy = _mm_div_ps(dy, r), uz = _mm_div_ps(dz, r);
+        const __m128 cos_s = _mm_add_ps(_mm_mul_ps(nx, ux), _mm_add_ps(_mm_mul_ps(ny, uy), _mm_mul_ps(nz, uz)));
+        const __m128 cos_f = _mm_max_ps(zero, _mm_sub_ps(zero, uz));
+        const __m128 c = _mm_div_ps(
+            _mm_mul_ps(_mm_mul_ps(_mm_loadu_ps(&L.intensity[static_cast<size_t>(i)]), cos_s),
+                       _mm_add_ps(_mm_set1_ps(0.3f), _mm_mul_ps(_mm_set1_ps(0.7f), cos_f))),
+            _mm_add_ps(dist2, _mm_set1_ps(0.25f)));
+        alignas(16) float lit[4], cs[4];
+        _mm_store_ps(lit, c);
+        _mm_store_ps(cs, cos_s);
+        const int lanes = std::min(4, L.count - i);
+        for (int k = 0; k < lanes; ++k) {
+          if (cs[k] > 0.0f) irradiance += lit[k];
+        }
+      }
     };
-    if (s.space >= 0) {
-      for (const Light& l : lights_by_space[s.space]) add(l);
-    }
-    for (const Light& l : global_lights) add(l);
+    if (s.space >= 0) add(lights_by_space[static_cast<size_t>(s.space)]);
+    add(global_lights);
     return irradiance;
   }
 };
@@ -335,6 +377,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   const float signal_scale = static_cast<float>(sensor.gain * exposure_scale) * 0.5f;  // half the well at unit radiance
 
   const uint64_t jitter_base = Mix(Mix(scene.render.seed ^ 0x7a11e5ULL) ^ frame_index);
+  const uint64_t noise_base = Mix(Mix(scene.render.seed ^ 0x5e5503ULL) ^ frame_index);
   const float inv_grid = 1.0f / static_cast<float>(grid);
   auto work = [&](int tid) {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
@@ -345,6 +388,21 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
     // a row's samples in 16-wide packets: sample k = x * spp + s is lane k % 16 of packet k / 16
     const size_t n_samples = static_cast<size_t>(W) * spp;
     std::vector<RTCRayHit16> packets((n_samples + 15) / 16);
+    for (RTCRayHit16& P : packets) {  // what Embree only reads, set once
+      for (int l = 0; l < 16; ++l) {
+        P.ray.tnear[l] = 0.0f;
+        P.ray.time[l] = 0.0f;
+        P.ray.mask[l] = 0xffffffffu;
+        P.ray.id[l] = 0;
+        P.ray.flags[l] = 0;
+      }
+    }
+    // a sample's cell in the pixel's grid x grid strata
+    std::vector<int> stratum_x(static_cast<size_t>(spp)), stratum_y(static_cast<size_t>(spp));
+    for (int s = 0; s < spp; ++s) {
+      stratum_x[static_cast<size_t>(s)] = s % grid;
+      stratum_y[static_cast<size_t>(s)] = s / grid;
+    }
     std::vector<Eigen::Vector3f> radiance(W);
     std::vector<float> vignette(W, 1.0f);
     alignas(64) int valid[16];
@@ -359,7 +417,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
           constexpr float k21 = 1.0f / 2097152.0f;
           const float jx = static_cast<float>(h & 0x1fffff) * k21, jy = static_cast<float>((h >> 21) & 0x1fffff) * k21;
           const float jt = static_cast<float>((h >> 42) & 0x1fffff) * k21;
-          const int sx = s % grid, sy = s / grid;
+          const int sx = stratum_x[static_cast<size_t>(s)], sy = stratum_y[static_cast<size_t>(s)];
           const float px = x - 0.5f + (sx + jx) * inv_grid;
           const float py = y - 0.5f + (sy + jy) * inv_grid;
           const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + jt) / spp - 0.5) * exposure : 0.0);
@@ -376,12 +434,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
           P.ray.dir_x[l] = d.x();
           P.ray.dir_y[l] = d.y();
           P.ray.dir_z[l] = d.z();
-          P.ray.tnear[l] = 0.0f;
-          P.ray.tfar[l] = 1e4f;
-          P.ray.time[l] = 0.0f;
-          P.ray.mask[l] = 0xffffffffu;
-          P.ray.id[l] = 0;
-          P.ray.flags[l] = 0;
+          P.ray.tfar[l] = 1e4f;  // Embree writes the hit's distance here, and the hit
           P.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
           P.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
         }
@@ -423,7 +476,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
       }
       for (int x = 0; x < W; ++x) {
         const Eigen::Vector3f L = radiance[x] * (signal_scale * vignette[x]);
-        uint64_t bits = Mix(Mix(Mix(scene.render.seed ^ 0x5e5503ULL) ^ frame_index) ^ (static_cast<uint64_t>(y) * W + x));
+        uint64_t bits = Mix(noise_base ^ (static_cast<uint64_t>(y) * W + x));
         // electrons -> shot noise (variance = signal) + read noise, one normal draw each channel
         auto encode = [&](float radiance_channel) {
           float e = radiance_channel * full_well;

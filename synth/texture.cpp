@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <xmmintrin.h>
+
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -98,13 +100,19 @@ Texture::Texture(const cv::Mat& base, bool wrap) : wrap_(wrap) {
   MHSLAM_CHECK(base.type() == CV_32FC3 && !base.empty(), "texture must be CV_32FC3");
   MHSLAM_CHECK(!wrap || ((base.cols & (base.cols - 1)) == 0 && (base.rows & (base.rows - 1)) == 0),
                "a tiled texture needs power-of-two sides");
-  levels_.push_back(base.isContinuous() ? base : base.clone());
-  while (levels_.back().cols > 4 && levels_.back().rows > 4) {
+  std::vector<cv::Mat> mats{base.isContinuous() ? base : base.clone()};
+  while (mats.back().cols > 4 && mats.back().rows > 4) {
     cv::Mat next;
-    cv::resize(levels_.back(), next, cv::Size(levels_.back().cols / 2, levels_.back().rows / 2), 0, 0, cv::INTER_AREA);
-    levels_.push_back(next);
+    cv::resize(mats.back(), next, cv::Size(mats.back().cols / 2, mats.back().rows / 2), 0, 0, cv::INTER_AREA);
+    mats.push_back(next);
   }
-  for (const cv::Mat& m : levels_) view_.push_back({m.ptr<float>(0), m.cols, m.rows});
+  // each level with one float of padding: Sample reads a texel's RGB as four floats
+  for (const cv::Mat& m : mats) {
+    const float* p = m.ptr<float>(0);
+    levels_.emplace_back(p, p + m.total() * 3);
+    levels_.back().push_back(0.0f);
+  }
+  for (size_t i = 0; i < mats.size(); ++i) view_.push_back({levels_[i].data(), mats[i].cols, mats[i].rows});
 }
 
 namespace {
@@ -219,13 +227,17 @@ Eigen::Vector3f Texture::Sample(float u, float v, float texels_per_sample) const
   }
   const float* r0 = L.data + static_cast<size_t>(y0) * L.w * 3;
   const float* r1 = L.data + static_cast<size_t>(y1) * L.w * 3;
-  Eigen::Vector3f out;
-  for (int c = 0; c < 3; ++c) {
-    const float top = r0[x0 * 3 + c] + fx * (r0[x1 * 3 + c] - r0[x0 * 3 + c]);
-    const float bottom = r1[x0 * 3 + c] + fx * (r1[x1 * 3 + c] - r1[x0 * 3 + c]);
-    out[c] = top + fy * (bottom - top);
-  }
-  return out;
+  // The three channels at once (the fourth lane, the next texel's red or the level's
+  // padding, is dropped): the same subtract, multiply and add per channel as scalar
+  // code, so the same bits.
+  const __m128 vfx = _mm_set1_ps(fx), vfy = _mm_set1_ps(fy);
+  const __m128 a = _mm_loadu_ps(r0 + x0 * 3), b = _mm_loadu_ps(r0 + x1 * 3);
+  const __m128 c = _mm_loadu_ps(r1 + x0 * 3), d = _mm_loadu_ps(r1 + x1 * 3);
+  const __m128 top = _mm_add_ps(a, _mm_mul_ps(vfx, _mm_sub_ps(b, a)));
+  const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(vfx, _mm_sub_ps(d, c)));
+  alignas(16) float out[4];
+  _mm_store_ps(out, _mm_add_ps(top, _mm_mul_ps(vfy, _mm_sub_ps(bottom, top))));
+  return {out[0], out[1], out[2]};
 }
 
 Texture MakeMaterialTexture(const Material& m, int size) {

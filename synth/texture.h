@@ -18,14 +18,14 @@ class Texture {
   // Albedo at texture coordinates (u, v) in [0, 1) (tiled or clamped) for a footprint of
   // `texels_per_sample` base-level texels (selects the mip level).
   Eigen::Vector3f Sample(float u, float v, float texels_per_sample) const;
-  int width() const { return levels_.front().cols; }
+  int width() const { return view_.front().w; }
 
  private:
   struct Level {
     const float* data;  // RGB, row-major, continuous
     int w, h;
   };
-  std::vector<cv::Mat> levels_;  // owns the pixels
+  std::vector<std::vector<float>> levels_;  // owns the pixels (RGB, and one float of padding)
   std::vector<Level> view_;
   bool wrap_;
 };
