@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 
@@ -282,6 +283,54 @@ RpeResult ComputeRpe(const Trajectory& ref, const Trajectory& est, const RpeOpti
   result.translation = ComputeStatistics(result.translation_errors);
   result.rotation_deg = ComputeStatistics(result.rotation_errors_deg);
   return result;
+}
+
+ScaleDriftResult ComputeScaleDrift(const Trajectory& ref, const Trajectory& est, double delta_m,
+                                   const AssociationOptions& association, const std::string& ref_name,
+                                   const std::string& est_name) {
+  if (!(delta_m > 0.0)) throw InputError("scale drift: the distance must be > 0 metres, not " + std::to_string(delta_m));
+  ScaleDriftResult r;
+  r.association = Associate(ref, est, association, ref_name, est_name);
+  const size_t n = r.association.size();
+  // the reference's path length at each of its poses, over all of them (lost stretches too)
+  std::vector<double> along(ref.size(), 0.0);
+  for (size_t i = 1; i < ref.size(); ++i) along[i] = along[i - 1] + (ref.positions[i] - ref.positions[i - 1]).norm();
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const size_t ri = r.association.ref_indices[i];
+    j = std::max(j, i + 1);
+    while (j < n && along[r.association.ref_indices[j]] - along[ri] < delta_m) ++j;
+    if (j >= n) break;
+    const size_t rj = r.association.ref_indices[j];
+    const double d_ref = (ref.positions[rj] - ref.positions[ri]).norm();
+    if (d_ref < 0.5 * delta_m) continue;
+    const double d_est =
+        (est.positions[r.association.est_indices[j]] - est.positions[r.association.est_indices[i]]).norm();
+    r.pairs.emplace_back(i, j);
+    r.ratios.push_back(d_est / d_ref);
+    r.stamps.push_back(ref.has_stamps() ? ref.stamps[ri] : static_cast<double>(ri));
+  }
+  if (r.ratios.empty()) {
+    throw InputError(est_name + ": no pair of poses " + std::to_string(delta_m) + " m apart along " + ref_name +
+                     " to measure the scale over");
+  }
+  r.stats = ComputeStatistics(r.ratios);
+  std::vector<double> sorted = r.ratios;
+  std::sort(sorted.begin(), sorted.end());
+  const auto percentile = [&](double q) {  // linear between closest ranks, as numpy's default
+    const double x = q * static_cast<double>(sorted.size() - 1);
+    const size_t lo = static_cast<size_t>(x);
+    const size_t hi = std::min(lo + 1, sorted.size() - 1);
+    return sorted[lo] + (x - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+  };
+  r.p5 = percentile(0.05);
+  r.p95 = percentile(0.95);
+  for (size_t k = 1; k < r.ratios.size(); ++k) {
+    // a ratio of 0 (the estimate stood still) is the worst there is
+    const auto badness = [](double x) { return x > 0.0 ? std::abs(std::log(x)) : std::numeric_limits<double>::infinity(); };
+    if (badness(r.ratios[k]) > badness(r.ratios[r.worst])) r.worst = k;
+  }
+  return r;
 }
 
 }  // namespace mhslam::eval

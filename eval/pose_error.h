@@ -110,4 +110,23 @@ struct RpeResult {
 RpeResult ComputeRpe(const Trajectory& ref, const Trajectory& est, const RpeOptions& options,
                      const std::string& ref_name = "reference", const std::string& est_name = "estimate");
 
+// Scale drift of a monocular map: for each associated pose i, the first later one j at
+// least `delta_m` farther along the reference's path (and at least delta_m / 2 from it:
+// a turn on the spot has no displacement to measure), the ratio of the estimate's
+// displacement from i to j to the reference's. A ratio of lengths, so no alignment: 1
+// everywhere for a map of the right scale; a map whose scale collapsed at a turn shows
+// where (the stamps) and by how much. Throws InputError on unmatched stamps or no pair.
+struct ScaleDriftResult {
+  Association association;
+  std::vector<std::pair<size_t, size_t>> pairs;  // indices into the associated trajectories
+  std::vector<double> ratios;                    // estimate / reference displacement
+  std::vector<double> stamps;                    // the reference's stamp of each pair's first pose
+  ErrorStatistics stats;                         // of the ratios
+  double p5 = 1.0, p95 = 1.0;                    // their 5th and 95th percentiles
+  size_t worst = 0;                              // the pair of the largest |log ratio|
+};
+ScaleDriftResult ComputeScaleDrift(const Trajectory& ref, const Trajectory& est, double delta_m,
+                                   const AssociationOptions& association, const std::string& ref_name = "reference",
+                                   const std::string& est_name = "estimate");
+
 }  // namespace mhslam::eval

@@ -359,6 +359,21 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
     } catch (const InputError& e) {
       m.notes.push_back("RPE per " + std::to_string(options.rpe_delta_m) + " m: " + e.message());
     }
+    try {
+      const ScaleDriftResult d = ComputeScaleDrift(gt, est, options.rpe_delta_m, ro.association, gt_path, traj_path);
+      ScaleDriftFigures f;
+      f.pairs = d.ratios.size();
+      f.median = d.stats.median;
+      f.p5 = d.p5;
+      f.p95 = d.p95;
+      f.min = d.stats.min;
+      f.max = d.stats.max;
+      f.worst_ratio = d.ratios[d.worst];
+      f.worst_time_s = d.stamps[d.worst] - (gt.has_stamps() ? gt.stamps.front() : 0.0);
+      m.scale_drift = f;
+    } catch (const InputError& e) {
+      m.notes.push_back("scale per " + std::to_string(options.rpe_delta_m) + " m: " + e.message());
+    }
   }
   if (fs::is_regular_file(kf_path)) {
     const Trajectory kfs = ReadTrajectory(kf_path);
@@ -465,6 +480,13 @@ std::string FormatRunMetricsJson(const RunMetrics& m) {
   if (m.ate_se3 && m.path_length_m > 0) j["ate"]["se3_percent_of_path"] = 100.0 * m.ate_se3->stats.rmse / m.path_length_m;
   j["rpe_per_m"] = {{"translation_m", m.rpe_translation_m ? StatsJson(*m.rpe_translation_m) : nlohmann::json(nullptr)},
                     {"rotation_deg", m.rpe_rotation_deg ? StatsJson(*m.rpe_rotation_deg) : nlohmann::json(nullptr)}};
+  if (m.scale_drift) {
+    const ScaleDriftFigures& d = *m.scale_drift;
+    j["scale_per_m"] = {{"pairs", d.pairs}, {"median", d.median}, {"p5", d.p5}, {"p95", d.p95}, {"min", d.min},
+                        {"max", d.max}, {"worst", {{"ratio", d.worst_ratio}, {"time_s", d.worst_time_s}}}};
+  } else {
+    j["scale_per_m"] = nullptr;
+  }
   nlohmann::json markers = nlohmann::json::array();
   for (const MarkerError& e : m.markers) {
     markers.push_back({{"id", e.id}, {"position_m", e.position_m}, {"angle_deg", e.angle_deg}, {"normal_deg", e.normal_deg}});
@@ -515,6 +537,14 @@ std::string FormatRunMetricsText(const RunMetrics& m) {
                   m.rpe_rotation_deg->rmse, m.rpe_translation_m->count);
     out += buf;
   }
+  if (m.scale_drift) {
+    const ScaleDriftFigures& d = *m.scale_drift;
+    std::snprintf(buf, sizeof(buf),
+                  "  scale per m       median %.3f  5-95 %% %.3f-%.3f  farthest from 1: %.3f at %.1f s  (%zu pairs)\n",
+                  d.median, d.p5, d.p95, d.worst_ratio, d.worst_time_s, d.pairs);
+    out += buf;
+  }
+
   if (m.marker_position_m) {
     std::snprintf(buf, sizeof(buf), "  markers %zu of %zu mapped: position median %.4f max %.4f m, angle median %.2f max %.2f deg\n",
                   m.markers.size(), m.gt_markers, m.marker_position_m->median, m.marker_position_m->max,

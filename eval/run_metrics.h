@@ -74,6 +74,13 @@ struct AteFigures {
   double scale = 1.0;  // of the alignment (1 for SE(3))
 };
 
+// The map's scale along the path (ComputeScaleDrift over pairs rpe_delta_m apart).
+struct ScaleDriftFigures {
+  size_t pairs = 0;
+  double median = 1.0, p5 = 1.0, p95 = 1.0, min = 1.0, max = 1.0;
+  double worst_ratio = 1.0, worst_time_s = 0.0;  // the pair farthest from 1, its start from the reference's first stamp
+};
+
 struct RunMetricsOptions {
   // Real recordings (no rendered sequence): the reference trajectory (TUM, EuRoC or
   // KITTI; e.g. a LiDAR SLAM's) and reference cloud (PCD/PLY, the same frame) instead of
@@ -94,6 +101,7 @@ struct RunMetrics {
   double tracked_ratio = 0.0, path_length_m = 0.0;
   std::optional<AteFigures> ate_se3, ate_sim3, ate_keyframes_se3, ate_keyframes_sim3;
   std::optional<ErrorStatistics> rpe_translation_m, rpe_rotation_deg;
+  std::optional<ScaleDriftFigures> scale_drift;
   size_t gt_markers = 0;
   std::vector<MarkerError> markers;
   std::optional<ErrorStatistics> marker_position_m, marker_angle_deg;

@@ -127,5 +127,57 @@ TEST(Rpe, InvariantToAGlobalTransformAndSensitiveToScale) {
   }
 }
 
+// A map whose scale halves at 10 m (as a monocular map's at a turn), moved and turned as
+// a whole: the scale along the path reads 1 before, 0.5 after, and points at the place;
+// a turn on the spot in between is not measured (no displacement); a map of twice the
+// size reads 2 everywhere.
+TEST(ScaleDrift, FindsWhereTheScaleChangedWithoutAnyAlignment) {
+  Trajectory ref = Line(81, 0.25);  // 20 m along x, 4 Hz
+  for (int k = 0; k < 8; ++k) {      // 2 s turning on the spot at x = 20 m
+    Pose3 T = ref.pose(ref.size() - 1);
+    T.linear() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear();
+    ref.Append(ref.stamps.back() + 0.25, T);
+  }
+  Trajectory est;
+  const Pose3 G = Pose3(Eigen::Translation3d(5.0, -2.0, 1.0) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()));
+  for (size_t i = 0; i < ref.size(); ++i) {
+    Pose3 T = ref.pose(i);
+    const double x = T.translation().x();
+    T.translation().x() = x <= 10.0 ? x : 10.0 + 0.5 * (x - 10.0);
+    est.Append(ref.stamps[i], G * T);
+  }
+  AssociationOptions a;
+  const ScaleDriftResult r = ComputeScaleDrift(ref, est, 1.0, a);
+  ASSERT_FALSE(r.ratios.empty());
+  EXPECT_EQ(r.ratios.size(), 77u);  // from x = 0 to 19 m every 0.25 m; none from the turn
+  EXPECT_NEAR(r.ratios.front(), 1.0, 1e-9);
+  EXPECT_NEAR(r.ratios.back(), 0.5, 1e-9);
+  EXPECT_NEAR(r.p5, 0.5, 1e-9);
+  EXPECT_NEAR(r.p95, 1.0, 1e-9);
+  EXPECT_NEAR(r.ratios[r.worst], 0.5, 1e-9);
+  EXPECT_GE(r.stamps[r.worst], 10.0 - 1e-9);  // after the change (at 10 m, 10 s)
+  for (size_t k = 0; k < r.ratios.size(); ++k) {
+    if (r.stamps[k] + 1.0 <= 10.0) {  // wholly before (1 m/s)
+      EXPECT_NEAR(r.ratios[k], 1.0, 1e-9) << k;
+    } else if (r.stamps[k] >= 10.0) {  // wholly after
+      EXPECT_NEAR(r.ratios[k], 0.5, 1e-9) << k;
+    } else {  // across the change
+      EXPECT_GT(r.ratios[k], 0.5);
+      EXPECT_LT(r.ratios[k], 1.0);
+    }
+  }
+  Trajectory twice;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    Pose3 T = ref.pose(i);
+    T.translation() *= 2.0;
+    twice.Append(ref.stamps[i], T);
+  }
+  const ScaleDriftResult t = ComputeScaleDrift(ref, twice, 1.0, a);
+  EXPECT_NEAR(t.stats.min, 2.0, 1e-9);
+  EXPECT_NEAR(t.stats.max, 2.0, 1e-9);
+  EXPECT_THROW(ComputeScaleDrift(ref, est, 50.0, a), InputError);  // the path is 20 m
+  EXPECT_THROW(ComputeScaleDrift(ref, est, 0.0, a), InputError);
+}
+
 }  // namespace
 }  // namespace mhslam::eval
