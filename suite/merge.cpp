@@ -123,6 +123,9 @@ std::optional<double> RunFigure(const Json& m, const std::string& figure) {
   if (figure == "room_centre_median_m") return At(m, {"rooms", "truth", "median_centre_m"});
   if (figure == "room_recall_min") return At(m, {"rooms", "truth", "recall"});
   if (figure == "room_precision_min") return At(m, {"rooms", "truth", "precision"});
+  if (figure == "scale_p5_min") return At(m, {"scale_per_m", "p5"});
+  if (figure == "scale_p95_max") return At(m, {"scale_per_m", "p95"});
+  if (figure == "scale_median") return At(m, {"scale_per_m", "median"});
   if (figure == "walls_mapped") return At(m, {"walls", "map"});
   if (figure == "rooms_mapped") return At(m, {"rooms", "map"});
   if (figure == "wall_lidar_angle_median_deg") return At(m, {"walls", "lidar", "median_angle_deg"});
@@ -522,7 +525,8 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   summary["date"] = UtcNow();
   summary["machine"] = MachineJson();
   static const std::vector<std::string> kFigures = {
-      "ate_rmse_m", "ate_std_m", "ate_path_percent", "tracked_min", "marker_position_median_m", "walls_mapped",
+      "ate_rmse_m", "ate_std_m", "ate_path_percent", "tracked_min", "scale_median", "scale_p5_min", "scale_p95_max",
+      "marker_position_median_m", "walls_mapped",
       "wall_matched", "wall_truth", "wall_angle_median_deg", "wall_offset_median_m", "wall_precision_min",
       "wall_recall_min", "wall_lidar_angle_median_deg", "wall_lidar_offset_median_m", "wall_lidar_rms_median_m",
       "rooms_mapped", "room_matched", "room_truth", "room_centre_median_m", "room_precision_min", "room_recall_min",

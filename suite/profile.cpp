@@ -26,6 +26,8 @@ const std::vector<GateFigure>& GateFigures() {
       {"room_centre_median_m", true, "median room centre error against gt_map.yaml, metres"},
       {"room_recall_min", false, "share of the true rooms found"},
       {"room_precision_min", false, "share of the mapped rooms that match a true room"},
+      {"scale_p5_min", false, "5th percentile of the map's scale along the path (eval scale_per_m; 1: metric)"},
+      {"scale_p95_max", true, "95th percentile of the map's scale along the path (eval scale_per_m; 1: metric)"},
   };
   return figures;
 }

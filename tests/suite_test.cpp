@@ -143,6 +143,7 @@ struct FakeRun {
   int seed = 1;
   double rmse = 0.1, tracked = 1.0;
   std::optional<double> wall_angle, room_recall;
+  std::optional<std::pair<double, double>> scale;  // 5th and 95th percentiles of eval's scale_per_m
   bool failed = false;
   // the frames tracked (of 24, 0.1 s apart) and their position errors; empty: all 24 at `rmse`
   std::vector<std::pair<int, double>> poses;
@@ -197,6 +198,7 @@ void WriteFakeRun(const std::string& dir, const FakeRun& r) {
     m["rooms"]["truth"] = {{"recall", *r.room_recall}, {"precision", 1.0}, {"median_centre_m", 0.02},
                            {"reference_rooms", 1}, {"matched", Json::array({1})}};
   }
+  if (r.scale) m["scale_per_m"] = {{"p5", r.scale->first}, {"p95", r.scale->second}, {"median", 1.0}};
   WriteFileAtomic((run / "metrics.json").string(), m.dump());
 }
 
@@ -244,6 +246,54 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % (100 %) | 0.190 | -5.0 % (100 %) |"));
   EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
   EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 4 of 7 failed."));
+}
+
+// A map that shrank somewhere fails its scale gate even where its ATE passes; one run
+// without the figure (an older metrics.json) is "not measured", never a pass.
+TEST(SuiteMerge, ScaleGatesBoundTheMapsScaleAlongThePath) {
+  TempDir tmp;
+  const std::string profile = "profile: test\n"
+                              "variants:\n"
+                              "  baseline: {run: [--mode, baseline]}\n"
+                              "default_variants: [baseline]\n"
+                              "scenes:\n"
+                              "  - name: wall\n"
+                              "    scene: " + SceneFile("marker_wall_small") + "\n"
+                              "    gates:\n"
+                              "      baseline: {ate_rmse_m: 0.2, scale_p5_min: 0.8, scale_p95_max: 1.2}\n"
+                              "  - name: corridor\n"
+                              "    scene: " + SceneFile("corridor_small") + "\n"
+                              "    gates:\n"
+                              "      baseline: {scale_p5_min: 0.8}\n"
+                              "  - name: room\n"
+                              "    scene: " + SceneFile("corridor_small") + "\n"
+                              "    gates:\n"
+                              "      baseline: {scale_p95_max: 1.2}\n";
+  const Profile p = ParseProfile(profile, tmp.File("test.yaml"));
+  const std::string dir = tmp.File("a");
+  FakeRun shrank = Fake("wall", "baseline", 1, 0.1);
+  shrank.scale = std::make_pair(0.3, 1.05);
+  WriteFakeRun(dir, shrank);
+  FakeRun metric = Fake("corridor", "baseline", 1, 0.1);
+  metric.scale = std::make_pair(0.95, 1.04);
+  WriteFakeRun(dir, metric);
+  WriteFakeRun(dir, Fake("room", "baseline", 1, 0.1));  // no scale_per_m
+  MergeOptions mo;
+  mo.plots = false;
+  mo.quiet = true;
+  const MergeOutcome outcome = MergeSuite({dir}, tmp.File("out"), &p, mo);
+  ASSERT_EQ(outcome.gate_failures.size(), 2u) << ::testing::PrintToString(outcome.gate_failures);
+  EXPECT_THAT(outcome.gate_failures[0], HasSubstr("wall baseline scale_p5_min = 0.300 < 0.800"));
+  EXPECT_THAT(outcome.gate_failures[1], HasSubstr("room baseline scale_p95_max: not measured"));
+  const Json summary = Json::parse(ReadFile(tmp.File("out/summary.json")));
+  bool found = false;
+  for (const Json& r : summary["runs"]) {
+    if (r["scene"] != "corridor") continue;
+    found = true;
+    EXPECT_NEAR(r["figures"]["scale_p5_min"].get<double>(), 0.95, 1e-12);
+    EXPECT_NEAR(r["figures"]["scale_median"].get<double>(), 1.0, 1e-12);
+  }
+  EXPECT_TRUE(found);
 }
 
 TEST(SuiteMerge, ModesAreComparedOverTheFramesBothTracked) {
