@@ -29,13 +29,20 @@ overall_gates:
 scenes:
   # Figures at the commit that set these bounds (SE(3) ATE RMSE, tracked share, semantic
   # against the baseline over the frames both tracked, that share) above each scene.
+  # The map's scale along the path (eval's scale_per_m, baseline / semantic 5th-95th
+  # percentiles, measured at 66bf3c2): marker_wall_small 0.80-1.11 / 0.82-1.08,
+  # corridor_small 0.81-1.03 / 0.80-1.02 (its lowest, 0.72, at the first turn, 7 s),
+  # seq01 0.98-1.05 / 0.97-1.05, seq02 0.80-1.04 / 0.76-1.04, seq03 0.41-1.10 (0.15 at
+  # the turn before its loss, 14.5 s), seq04 0.20-1.24 / 0.44-1.09 (0.05 at the turn into
+  # the door, 15 s), seq05 0.96-1.06 / 0.97-1.06, seq06 1.03-1.32 / 1.04-1.32 (a map
+  # 15 % too large).
   # 0.138 m 91.9 % | semantic 0.132 m (-4 %, 100 %), walls 2.4 deg / 5.7 cm
   - name: marker_wall_small
     fps: 15
     gates:
-      baseline: {ate_rmse_m: 0.25, tracked_min: 0.85}
+      baseline: {ate_rmse_m: 0.25, tracked_min: 0.85, scale_p5_min: 0.70, scale_p95_max: 1.25}
       semantic: {ate_rmse_m: 0.22, tracked_min: 0.85, vs_baseline: 0.05, wall_angle_median_deg: 3.0,
-                 wall_offset_median_m: 0.08}
+                 wall_offset_median_m: 0.08, scale_p5_min: 0.70, scale_p95_max: 1.25}
   # 0.076 m 95.0 % | semantic 0.079 m (+4 %), 3 walls 3.1 deg / 2.9 cm, the corridor's
   # centre 4.6 cm | walls only 0.064 m (-16 %) | the paper's factors only 0.064 m (-16 %) |
   # + point-on-wall 0.051 m (-32 %), walls 6.1 deg / 4.2 cm
@@ -43,8 +50,8 @@ scenes:
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs, point_plane]
     gates:
-      baseline: {ate_rmse_m: 0.15, tracked_min: 0.90}
-      semantic: {ate_rmse_m: 0.15, tracked_min: 0.90, vs_baseline: 0.15, wall_angle_median_deg: 4.0,
+      baseline: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15}
+      semantic: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15, vs_baseline: 0.15, wall_angle_median_deg: 4.0,
                  wall_offset_median_m: 0.05, wall_recall_min: 0.375, wall_precision_min: 1.0,
                  room_recall_min: 1.0, room_centre_median_m: 0.07}
       walls: {ate_rmse_m: 0.12, vs_baseline: 0.05, wall_recall_min: 0.375, wall_precision_min: 1.0}
@@ -56,22 +63,24 @@ scenes:
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 0.30, tracked_min: 0.85}
-      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 0.2, room_recall_min: 0.5}
+      baseline: {ate_rmse_m: 0.30, tracked_min: 0.85, scale_p5_min: 0.85, scale_p95_max: 1.15}
+      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 0.2, room_recall_min: 0.5,
+                 scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.082 m 78.7 % | semantic 0.068 m (-17 %), 2 of 10 walls (7.9 deg / 9 cm), 1 of 2 rooms
   - name: seq02
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 0.20, tracked_min: 0.70}
-      semantic: {ate_rmse_m: 0.17, tracked_min: 0.70, vs_baseline: 0.10, room_recall_min: 0.5}
+      baseline: {ate_rmse_m: 0.20, tracked_min: 0.70, scale_p5_min: 0.65, scale_p95_max: 1.15}
+      semantic: {ate_rmse_m: 0.17, tracked_min: 0.70, vs_baseline: 0.10, room_recall_min: 0.5, scale_p5_min: 0.65,
+                 scale_p95_max: 1.15}
   # 0.474 m 39.4 % (lost in the first room) | semantic 0.474 m (+0 %: no wall formed)
   - name: seq03
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 1.0, tracked_min: 0.3}
-      semantic: {ate_rmse_m: 1.0, tracked_min: 0.3, vs_baseline: 0.25}
+      baseline: {ate_rmse_m: 1.0, tracked_min: 0.3, scale_p5_min: 0.30}
+      semantic: {ate_rmse_m: 1.0, tracked_min: 0.3, vs_baseline: 0.25, scale_p5_min: 0.30}
   # 0.410 m 30.0 % (lost at the first door for good) | semantic 0.370 m 30.3 % (-6 %, 96 %),
   # no wall within the match bounds, 1 of 2 rooms, centre 23 cm | walls only 0.722 m
   # (+69 %) | the paper's factors only 0.722 m (+69 %)
@@ -79,9 +88,9 @@ scenes:
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs]
     gates:
-      baseline: {ate_rmse_m: 1.0, tracked_min: 0.25}
+      baseline: {ate_rmse_m: 1.0, tracked_min: 0.25, scale_p5_min: 0.12}
       semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, room_recall_min: 0.5,
-                 room_centre_median_m: 0.30}
+                 room_centre_median_m: 0.30, scale_p5_min: 0.30}
       walls: {ate_rmse_m: 1.5, tracked_min: 0.25}
       rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 0.5, room_centre_median_m: 0.2}
   # 0.078 m 50.7 % (lost at 12 s facing a wall close up, at the end of the first aisle) |
@@ -90,13 +99,13 @@ scenes:
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 0.15, tracked_min: 0.45}
-      semantic: {ate_rmse_m: 0.15, tracked_min: 0.45, vs_baseline: 0.15}
+      baseline: {ate_rmse_m: 0.15, tracked_min: 0.45, scale_p5_min: 0.85, scale_p95_max: 1.15}
+      semantic: {ate_rmse_m: 0.15, tracked_min: 0.45, vs_baseline: 0.15, scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.732 m 48.3 % (lost at 19 s, the first corner; a map 13 % too large: Sim(3) 0.15 m) |
   # semantic 0.759 m (+4 %), 2 of 22 walls (0.9 deg / 5 cm)
   - name: seq06
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 1.0, tracked_min: 0.40}
-      semantic: {ate_rmse_m: 1.0, tracked_min: 0.40, vs_baseline: 0.25}
+      baseline: {ate_rmse_m: 1.0, tracked_min: 0.40, scale_p5_min: 0.90, scale_p95_max: 1.45}
+      semantic: {ate_rmse_m: 1.0, tracked_min: 0.40, vs_baseline: 0.25, scale_p5_min: 0.90, scale_p95_max: 1.45}
