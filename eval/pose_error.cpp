@@ -325,9 +325,9 @@ ScaleDriftResult ComputeScaleDrift(const Trajectory& ref, const Trajectory& est,
   };
   r.p5 = percentile(0.05);
   r.p95 = percentile(0.95);
+  // a ratio of 0 (the estimate stood still) is the worst there is
+  const auto badness = [](double x) { return x > 0.0 ? std::abs(std::log(x)) : std::numeric_limits<double>::infinity(); };
   for (size_t k = 1; k < r.ratios.size(); ++k) {
-    // a ratio of 0 (the estimate stood still) is the worst there is
-    const auto badness = [](double x) { return x > 0.0 ? std::abs(std::log(x)) : std::numeric_limits<double>::infinity(); };
     if (badness(r.ratios[k]) > badness(r.ratios[r.worst])) r.worst = k;
   }
   return r;

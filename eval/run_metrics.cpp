@@ -544,7 +544,6 @@ std::string FormatRunMetricsText(const RunMetrics& m) {
                   d.median, d.p5, d.p95, d.worst_ratio, d.worst_time_s, d.pairs);
     out += buf;
   }
-
   if (m.marker_position_m) {
     std::snprintf(buf, sizeof(buf), "  markers %zu of %zu mapped: position median %.4f max %.4f m, angle median %.2f max %.2f deg\n",
                   m.markers.size(), m.gt_markers, m.marker_position_m->median, m.marker_position_m->max,
