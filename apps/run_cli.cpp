@@ -48,6 +48,8 @@ void AddRunCommand(CLI::App& app) {
                "lost 3 s in unmapped space: re-start tracking in the same map at the extrapolated pose (experimental)");
   cmd->add_flag("--no-frame-to-frame", [a](int64_t) { a->options.slam.frame_to_frame = false; },
                "no frame-to-frame tracking where the map does not reach the view (ablation)");
+  cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
+               "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
   cmd->add_flag("--no-backtrack", [a](int64_t) { a->options.slam.backtrack = false; },
                "do not track the frames lost before a resumption backwards from it (ablation)");
   cmd->add_flag("--semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = true; },

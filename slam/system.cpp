@@ -13,6 +13,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/error.h"
+#include "slam/rolling_shutter.h"
 #include "slam/se3.h"
 
 namespace mhslam::slam {
@@ -115,6 +116,9 @@ struct System::Impl {
 
   Pose3 last_T_c_w = Pose3::Identity();
   std::optional<Pose3> velocity;   // T_c_w(k) * T_c_w(k-1)^-1
+  // The angular rates (rolling_shutter.h) of velocity and of the frame step before it
+  // (zero if velocity is the first step after a start); valid while velocity is.
+  Eigen::Vector3d angular_rate = Eigen::Vector3d::Zero(), previous_angular_rate = Eigen::Vector3d::Zero();
   std::vector<int> last_matches;   // map point ids matched in the last tracked frame
   int ref_kf = -1, last_kf = -1;
   double last_kf_stamp = 0.0;
@@ -1770,6 +1774,13 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     }
     return s.results.back();
   }
+  // The rolling shutter compensated at the rate the last two frame steps agree on (a second
+  // pass at the rate of the tracked pose, or an exponentially smoothed rate, lagging a
+  // turn, did not do better on seq04).
+  if (s.opt.rolling_shutter && s.calib.rolling_shutter_line_s && s.velocity) {
+    CompensateRollingShutter(s.cam, *s.calib.rolling_shutter_line_s,
+                             TurnRate(s.previous_angular_rate, s.angular_rate), &features);
+  }
   const FeatureGrid grid(features.points, s.calib.image_width, s.calib.image_height);
   Pose3 T;
   std::vector<int> matches;
@@ -1825,7 +1836,9 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       const Eigen::Vector3d v = (T.inverse().translation() - s.last_T_c_w.inverse().translation()) / dt;
       s.world_velocity = 0.8 * s.world_velocity + 0.2 * v;
     }
+    s.previous_angular_rate = s.velocity ? s.angular_rate : Eigen::Vector3d::Zero();
     s.velocity = Orthonormalised(T * s.last_T_c_w.inverse());
+    s.angular_rate = CameraAngularRate(s.velocity->linear(), dt);
   } else {
     s.velocity.reset();
   }

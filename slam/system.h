@@ -144,6 +144,16 @@ struct SlamOptions {
   double frame_to_frame_radius_px = 20.0;
   double frame_to_frame_keyframe_s = 0.2;
   double frame_to_frame_centre_sigma_m = 0.01;  // prior on the camera centre (see TrackFrameToFrame)
+  // Rolling-shutter compensation (slam/rolling_shutter.h) when the calibration gives a
+  // row time (rolling_shutter_line_s): each tracked frame's keypoints, marker corners and
+  // marker poses are moved to the centre row's instant at the angular rate the last two
+  // frame steps agree on (TurnRate; frames tracked backwards are not compensated: their
+  // motion model runs in reverse time). Off by default: on the ci forms (15 frames/s,
+  // three seeds) it moved the summed SE(3) ATE of the eight scenes by -5 % (baseline) and
+  // +1 % (semantic), seq06 -53 % but seq01 +162 % (one seed's map started 7 % small),
+  // within what a run's chaos at turns does; seq04 with a panelling room (30 s, six
+  // seeds) -16 %. The full profile's `rolling_shutter` variant measures it at 30 frames/s.
+  bool rolling_shutter = false;
   // Tracking backwards: when tracking starts or resumes (initialisation, relocalisation),
   // the frames not tracked just before it (at most backtrack_max_s of them) are tracked
   // again in reverse order, from the resumed pose against the map, once the map has
