@@ -10,6 +10,7 @@
 #include "slam/map.h"
 #include "slam/optimizer.h"
 #include "slam/pose_graph.h"
+#include "slam/rolling_shutter.h"
 #include "slam/se3.h"
 
 namespace {
@@ -37,6 +38,28 @@ void BM_OptimizePose(benchmark::State& state) {
   state.counters["inliers"] = inliers;
 }
 BENCHMARK(BM_OptimizePose)->Arg(300)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+// A frame's rolling-shutter compensation (--rolling-shutter): 2000 keypoints and four
+// markers, in a 40 deg/s turn.
+void BM_CompensateRollingShutter(benchmark::State& state) {
+  const PinholeCamera cam(kCalib);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> x(0.0, kCalib.image_width - 1.0), y(0.0, kCalib.image_height - 1.0);
+  FrameFeatures f;
+  for (int i = 0; i < state.range(0); ++i) f.points.emplace_back(x(rng), y(rng));
+  for (int m = 0; m < 4; ++m) {
+    MarkerObservation o;
+    for (auto& c : o.corners_undistorted) c = Eigen::Vector2d(x(rng), y(rng));
+    f.markers.push_back(o);
+  }
+  const Eigen::Vector3d w(0.02, -0.70, 0.01);
+  for (auto _ : state) {
+    FrameFeatures g = f;
+    CompensateRollingShutter(cam, 0.02 / (kCalib.image_height - 1), w, &g);
+    benchmark::DoNotOptimize(g.points.data());
+  }
+}
+BENCHMARK(BM_CompensateRollingShutter)->Arg(2000)->Unit(benchmark::kMicrosecond);
 
 // A corridor-like map: keyframes 0.15 m apart looking along z at points 2-8 m away.
 struct SyntheticMap {
