@@ -34,7 +34,8 @@ Eigen::Vector3d CameraAngularRate(const Eigen::Matrix3d& R_vel, double dt);
 // a pose tracked on marker corners alone (degrees a frame, tens of degrees a second at
 // 15 frames/s) and a trot's pitch at 4.4 Hz (aliased at 15 frames/s). Compensated with the
 // last step's rate as it is, marker_wall_small (three seeds, ci form) got 0.10 -> 0.17 m
-// ATE and seq06 0.58 -> 1.12 m.
+// ATE and seq06 0.58 -> 1.12 m. Same-signed scatter still passes half the time, and at
+// 30 frames/s a step's rate error doubles: there the compensation made runs worse.
 Eigen::Vector3d TurnRate(const Eigen::Vector3d& previous, const Eigen::Vector3d& last);
 
 // The rotation that takes an observation at image row `row` to the frame's centre-row

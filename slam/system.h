@@ -152,7 +152,9 @@ struct SlamOptions {
   // three seeds) it moved the summed SE(3) ATE of the eight scenes by -5 % (baseline) and
   // +1 % (semantic), seq06 -53 % but seq01 +162 % (one seed's map started 7 % small),
   // within what a run's chaos at turns does; seq04 with a panelling room (30 s, six
-  // seeds) -16 %. The full profile's `rolling_shutter` variant measures it at 30 frames/s.
+  // seeds) -16 %; at 30 frames/s worse (corridor_small and marker_wall_small, three seeds
+  // each: all six runs, two of them by over a metre): the rate of one frame step is
+  // mostly its rotation error where the true rate is small (README).
   bool rolling_shutter = false;
   // Tracking backwards: when tracking starts or resumes (initialisation, relocalisation),
   // the frames not tracked just before it (at most backtrack_max_s of them) are tracked

@@ -18,8 +18,7 @@ variants:
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
   point_plane: {run: [--mode, semantic, --point-plane], about: "walls and rooms plus point-on-wall factors for the map points on the walls"}
-  rolling_shutter: {run: [--mode, baseline, --rolling-shutter], about: "the baseline with rolling-shutter compensation at the turn rate"}
-default_variants: [baseline, semantic, walls, rooms_eqs, point_plane, rolling_shutter]
+default_variants: [baseline, semantic, walls, rooms_eqs, point_plane]
 overall_gates:                   # lower on the mean of the six (issue 6)
   semantic: {vs_baseline: 0.0}
 scenes:
