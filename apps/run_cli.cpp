@@ -43,7 +43,11 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--load-map", a->options.load_map,
                   "start from a map saved with --save-map: localise in it (same camera) and extend it");
   cmd->add_flag("--loops", [a](int64_t) { a->options.slam.loop_closing = true; },
-               "marker loop closure: pose graph + global BA when an old marker is seen again (experimental)");
+               "loop closure: pose graph + global BA when an old marker or place (bag of words) is seen again (experimental)");
+  cmd->add_flag("--no-keypoint-loops", [a](int64_t) { a->options.slam.keypoint_loops = false; },
+               "with --loops: marker loops only, no bag-of-words loop detection");
+  cmd->add_flag("--no-marker-loops", [a](int64_t) { a->options.slam.marker_loops = false; },
+               "with --loops: keypoint (bag-of-words) loops only");
   cmd->add_flag("--bridge", [a](int64_t) { a->options.slam.bridge = true; },
                "lost 3 s in unmapped space: re-start tracking in the same map at the extrapolated pose (experimental)");
   cmd->add_flag("--no-frame-to-frame", [a](int64_t) { a->options.slam.frame_to_frame = false; },

@@ -9,6 +9,7 @@
 
 #include "slam/map.h"
 #include "slam/optimizer.h"
+#include "slam/place_recognition.h"
 #include "slam/pose_graph.h"
 #include "slam/rolling_shutter.h"
 #include "slam/se3.h"
@@ -168,6 +169,48 @@ void BM_GlobalBundleAdjustment(benchmark::State& state) {
   state.counters["observations"] = stats.observations;
 }
 BENCHMARK(BM_GlobalBundleAdjustment)->Args({30, 2000})->Args({60, 4000})->Unit(benchmark::kMillisecond);
+
+// Keypoint loop detection's place recognition (slam/place_recognition.h), on random
+// 256-bit descriptors in images of 2000 (an ORB frame's budget): training the 10^4-word
+// vocabulary on `images` of them (the default 10^5-descriptor sample), one keyframe's
+// bag of words, and a query against a database of `images` keyframes.
+std::vector<std::vector<mhslam::slam::Descriptor>> RandomImages(int images) {
+  std::mt19937_64 rng(5);
+  std::vector<std::vector<mhslam::slam::Descriptor>> out(static_cast<size_t>(images));
+  for (auto& im : out) {
+    for (int i = 0; i < 2000; ++i) im.push_back({rng(), rng(), rng(), rng()});
+  }
+  return out;
+}
+
+std::vector<const std::vector<mhslam::slam::Descriptor>*> Pointers(const std::vector<std::vector<mhslam::slam::Descriptor>>& images) {
+  std::vector<const std::vector<mhslam::slam::Descriptor>*> p;
+  for (const auto& im : images) p.push_back(&im);
+  return p;
+}
+
+void BM_VocabularyTrain(benchmark::State& state) {
+  const auto images = RandomImages(static_cast<int>(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(mhslam::slam::Vocabulary::Train(Pointers(images)));
+}
+BENCHMARK(BM_VocabularyTrain)->Arg(10)->Arg(80)->Unit(benchmark::kMillisecond);
+
+void BM_VocabularyTransform(benchmark::State& state) {
+  const auto images = RandomImages(20);
+  const auto v = mhslam::slam::Vocabulary::Train(Pointers(images));
+  for (auto _ : state) benchmark::DoNotOptimize(v.Transform(images[3]));
+}
+BENCHMARK(BM_VocabularyTransform)->Unit(benchmark::kMicrosecond);
+
+void BM_KeyFrameDatabaseQuery(benchmark::State& state) {
+  const auto images = RandomImages(static_cast<int>(state.range(0)));
+  const auto v = mhslam::slam::Vocabulary::Train(Pointers(images));
+  mhslam::slam::KeyFrameDatabase db;
+  for (size_t i = 1; i < images.size(); ++i) db.Add(static_cast<int>(i), v.Transform(images[i]));
+  const auto bow = v.Transform(images[0]);
+  for (auto _ : state) benchmark::DoNotOptimize(db.Query(bow, 0.0, [](int) { return false; }));
+}
+BENCHMARK(BM_KeyFrameDatabaseQuery)->Arg(100)->Arg(400)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

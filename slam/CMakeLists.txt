@@ -20,6 +20,7 @@ add_library(mhslam_slam
   sequence.cpp
   sources.cpp
   system.cpp
+  place_recognition.cpp
   rolling_shutter.cpp
   undistort.cpp
   rooms.cpp

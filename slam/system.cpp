@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
+#include <functional>
 #include <cmath>
 #include <map>
 #include <set>
@@ -96,6 +97,10 @@ void SlamOptions::Check() const {
   if (!(loop_max_correction_m > 0.0) || !(loop_max_correction_ratio >= 0.0) || !(loop_max_correction_deg > 0.0)) {
     throw InputError("loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0");
   }
+  if (vocabulary_keyframes < 2 || loop_keypoint_consistency < 1 || loop_keypoint_min_inliers < 6 || loop_keypoint_verify < 1) {
+    throw InputError("vocabulary_keyframes must be >= 2, loop_keypoint_consistency, _verify >= 1, loop_keypoint_min_inliers >= 6");
+  }
+  vocabulary.Check();
   if (!(frame_to_frame_max_s >= 0.0) || frame_to_frame_min_inliers < 6 || !(frame_to_frame_radius_px > 0.0) ||
       !(frame_to_frame_keyframe_s >= 0.0) || !(frame_to_frame_centre_sigma_m > 0.0)) {
     throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px and _centre_sigma_m > 0");
@@ -179,7 +184,7 @@ struct System::Impl {
   // (by points or markers) or in the local map (its spatial neighbours: a revisit with
   // drift small enough for tracking to take it up is left to tracking).
   bool LoopPending(const MapMarker& mm) const {
-    if (!opt.loop_closing || !metric || !mm.valid || mm.observations.empty() || last_kf < 0 || ref_kf < 0) return false;
+    if (!opt.loop_closing || !opt.marker_loops || !metric || !mm.valid || mm.observations.empty() || last_kf < 0 || ref_kf < 0) return false;
     if (loop_released.count(mm.id)) return false;
     if (mm.observations.back().keyframe < segment_start_kf) return true;  // seen before a re-start only
     if (last_kf - mm.observations.back().keyframe < opt.loop_min_keyframes) return false;
@@ -1421,6 +1426,11 @@ struct System::Impl {
     loop_candidates.clear();
     loop_tried.clear();
     loop_released.clear();
+    vocabulary = Vocabulary();
+    keyframe_db.Clear();
+    vocabulary_keyframes = 0;
+    loop_groups.clear();
+    last_keypoint_loop_kf = -1;
     segment_start_kf = -1;
     world_velocity.setZero();
     untracked.clear();
@@ -1562,6 +1572,33 @@ struct System::Impl {
       for (const auto& o : map.FindMarker(m.id)->observations) old.insert(o.keyframe);
     }
     ev.old_keyframes.assign(old.begin(), old.end());
+    const auto observe = [&] {
+      for (int j : used) map.markers()[kf.features.markers[static_cast<size_t>(j)].id].observations.push_back({kf_id, j});
+    };
+    const LoopOutcome outcome = SettleLoop(kf_id, T, old, used.empty() ? "rejected: the re-observed markers disagree on the camera pose" : "",
+                                           &ev, r, observe);
+    if (outcome == LoopOutcome::kRejected) {
+      // Not applied; the markers go back to tracking (as without loop closure): held out
+      // after a failed loop, they would leave tracking to the drifted keypoints alone.
+      for (int id : ev.markers) loop_released.insert(id);
+    }
+    return outcome == LoopOutcome::kApplied;
+  }
+
+  enum class LoopOutcome { kRejected, kConsistent, kApplied };
+
+  // A loop detected at keyframe kf_id (ev: what the detection found, old: the old
+  // keyframes it re-observes), whose camera pose by the old part of the map is T:
+  // rejected when `failed` says why verification failed or the correction is beyond the
+  // bounds, recorded as consistent when it is below loop_min_correction_*, else applied:
+  // a pose graph with the old part of the map fixed and the loop keyframe pinned to T,
+  // `observe` (the re-observations the loop keyframe adds), the old map's points fused
+  // into the new part, walls and rooms refitted. The event goes to loop_events.
+  LoopOutcome SettleLoop(int kf_id, const Pose3& T, const std::set<int>& old, const std::string& failed, LoopEvent* event,
+                         FrameResult* r, const std::function<void()>& observe) {
+    LoopEvent& ev = *event;
+    KeyFrame& kf = map.keyframe(kf_id);
+    for (int k : ev.old_keyframes) ev.old_stamps.push_back(map.keyframe(k).stamp);
     const int newest_old = *old.rbegin();
     Eigen::Vector3d prev = map.keyframe(newest_old).Centre();
     for (int k = newest_old + 1; k <= kf_id; ++k) {
@@ -1569,16 +1606,18 @@ struct System::Impl {
       ev.path_m += (map.keyframe(k).Centre() - prev).norm();
       prev = map.keyframe(k).Centre();
     }
-    ev.correction_m = (T.inverse().translation() - kf.Centre()).norm();
-    ev.correction_deg = RotationAngle(T.linear() * kf.T_c_w.linear().transpose()) * 180.0 / M_PI;
+    if (failed.empty()) {  // else T is not a verified pose
+      ev.correction_m = (T.inverse().translation() - kf.Centre()).norm();
+      ev.correction_deg = RotationAngle(T.linear() * kf.T_c_w.linear().transpose()) * 180.0 / M_PI;
+    }
     int bridges = 0;  // re-started segments in between: their placement was a guess
     for (int k = newest_old + 1; k <= kf_id; ++k) bridges += map.keyframe(k).segment_start ? 1 : 0;
     const double max_m =
         opt.loop_max_correction_m + opt.loop_max_correction_ratio * ev.path_m + bridges * opt.bridge_correction_m;
     const double max_deg = opt.loop_max_correction_deg + 1.0 * ev.path_m + bridges * opt.bridge_correction_deg;
     std::ostringstream why;
-    if (used.empty()) {
-      why << "rejected: the re-observed markers disagree on the camera pose";
+    if (!failed.empty()) {
+      why << failed;
     } else if (ev.correction_m > max_m || ev.correction_deg > max_deg) {
       why.precision(3);
       why << "rejected: correction " << ev.correction_m << " m / " << ev.correction_deg << " deg beyond " << max_m
@@ -1586,22 +1625,16 @@ struct System::Impl {
     }
     r->loop = static_cast<int>(loop_events.size());
     if (!why.str().empty()) {
-      // Not applied; the markers go back to tracking (as without loop closure): held out
-      // after a failed loop, they would leave tracking to the drifted keypoints alone.
       ev.verdict = why.str();
       ev.rejected = true;
       loop_events.push_back(ev);
-      for (int id : ev.markers) loop_released.insert(id);
-      return false;
+      return LoopOutcome::kRejected;
     }
-    const auto observe = [&] {
-      for (int j : used) map.markers()[kf.features.markers[static_cast<size_t>(j)].id].observations.push_back({kf_id, j});
-    };
     if (ev.correction_m < opt.loop_min_correction_m && ev.correction_deg < opt.loop_min_correction_deg) {
       ev.verdict = "consistent";
       observe();
       loop_events.push_back(ev);
-      return false;
+      return LoopOutcome::kConsistent;
     }
     // Pose graph: the old part of the map fixed, the loop keyframe pinned to T.
     std::vector<Pose3> before(static_cast<size_t>(map.num_keyframes()));
@@ -1641,7 +1674,257 @@ struct System::Impl {
     ev.applied = true;
     ev.verdict = "applied";
     loop_events.push_back(ev);
-    return true;
+    return LoopOutcome::kApplied;
+  }
+
+  // Keypoint loop closure (SlamOptions::keypoint_loops): the vocabulary, the keyframes'
+  // bags of words, and the candidate groups of the last keyframe with their consistency.
+  Vocabulary vocabulary;
+  KeyFrameDatabase keyframe_db;
+  int vocabulary_keyframes = 0;  // the map's keyframes when the vocabulary was trained
+  struct LoopGroup {
+    std::set<int> keyframes;
+    int consistency = 0;  // keyframes in a row that found this group (this one included)
+  };
+  std::vector<LoopGroup> loop_groups;
+  int last_keypoint_loop_kf = -1;
+
+  // Trains the vocabulary once the map has enough keyframes (again when it has doubled),
+  // indexing every keyframe but kf_id; returns kf_id's bag of words (empty without a
+  // vocabulary).
+  BowVector KeyFrameWords(int kf_id) {
+    const int n = map.num_keyframes();
+    if (vocabulary.empty() ? n >= opt.vocabulary_keyframes : n >= 2 * vocabulary_keyframes) {
+      std::vector<const std::vector<Descriptor>*> images;
+      for (int k = 0; k < n; ++k) {
+        if (!map.keyframe(k).bad) images.push_back(&map.keyframe(k).features.descriptors);
+      }
+      vocabulary = Vocabulary::Train(images, opt.vocabulary);
+      vocabulary_keyframes = n;
+      keyframe_db.Clear();
+      for (int k = 0; k < n; ++k) {
+        if (k != kf_id && !map.keyframe(k).bad) keyframe_db.Add(k, vocabulary.Transform(map.keyframe(k).features.descriptors));
+      }
+      loop_groups.clear();
+    }
+    return vocabulary.Transform(map.keyframe(kf_id).features.descriptors);
+  }
+
+  // ORB-SLAM's loop detection: the groups of old keyframes (a candidate and its covisible
+  // neighbours) that look like keyframe kf_id and have done so for
+  // loop_keypoint_consistency keyframes in a row, each with its best-scoring keyframe.
+  std::vector<std::pair<int, std::set<int>>> KeypointLoopCandidates(int kf_id, const BowVector& bow, double* best_score) {
+    const KeyFrame& kf = map.keyframe(kf_id);
+    const int newest_old = kf_id - opt.loop_min_keyframes;
+    std::vector<std::pair<int, std::set<int>>> accepted;
+    // The lowest score among the keyframe's covisible neighbours (those sharing at least
+    // 15 points, ORB-SLAM's covisibility edges; all of them if none does).
+    double min_score = 1.0;
+    bool any = false;
+    for (int pass = 0; pass < 2 && !any; ++pass) {
+      for (const auto& [n, w] : kf.covisible) {
+        const BowVector* b = keyframe_db.Find(n);
+        if (!b || (pass == 0 && w < 15)) continue;
+        min_score = std::min(min_score, Vocabulary::Score(bow, *b));
+        any = true;
+      }
+    }
+    if (!any || newest_old < 0 || (last_keypoint_loop_kf >= 0 && kf_id - last_keypoint_loop_kf < opt.loop_min_keyframes)) {
+      loop_groups.clear();
+      return accepted;
+    }
+    const auto old = [&](int k) { return k <= newest_old && !map.keyframe(k).bad && !kf.covisible.count(k); };
+    const auto cands = keyframe_db.Query(bow, min_score, [&](int k) { return !old(k); });
+    std::map<int, double> score_of;
+    for (const auto& [sc, k] : cands) score_of[k] = sc;
+    struct Group {
+      double accumulated;
+      int best;
+      std::set<int> keyframes;
+    };
+    std::vector<Group> groups;
+    double best_accumulated = 0.0;
+    for (const auto& [sc, k] : cands) {
+      Group g{sc, k, {k}};
+      double best = sc;
+      for (int n : map.keyframe(k).BestCovisible(10)) {
+        if (!old(n)) continue;
+        g.keyframes.insert(n);
+        const auto it = score_of.find(n);
+        if (it == score_of.end()) continue;
+        g.accumulated += it->second;
+        if (it->second > best) {
+          best = it->second;
+          g.best = n;
+        }
+      }
+      best_accumulated = std::max(best_accumulated, g.accumulated);
+      groups.push_back(std::move(g));
+    }
+    std::vector<LoopGroup> now;
+    std::set<int> taken;  // best keyframes accepted already
+    std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
+      return a.accumulated != b.accumulated ? a.accumulated > b.accumulated : a.best < b.best;
+    });
+    for (const Group& g : groups) {
+      if (g.accumulated < 0.75 * best_accumulated) continue;
+      int consistency = 1;
+      for (const LoopGroup& prev : loop_groups) {
+        const bool shared = std::any_of(g.keyframes.begin(), g.keyframes.end(), [&](int k) { return prev.keyframes.count(k) > 0; });
+        if (shared) consistency = std::max(consistency, prev.consistency + 1);
+      }
+      now.push_back({g.keyframes, consistency});
+      if (consistency >= opt.loop_keypoint_consistency && static_cast<int>(accepted.size()) < opt.loop_keypoint_verify &&
+          taken.insert(g.best).second) {
+        accepted.emplace_back(g.best, g.keyframes);
+        *best_score = std::max(*best_score, score_of[g.best]);
+      }
+    }
+    loop_groups = std::move(now);
+    return accepted;
+  }
+
+  // Verifies a keypoint loop between keyframe kf_id and an old group: the keyframe's
+  // keypoints matched to the group's map points by descriptor, PnP RANSAC, then a search
+  // by projection at the pose found and a refinement. Returns the inliers (the pose in *T).
+  int VerifyKeypointLoop(int kf_id, const std::set<int>& group, Pose3* T) {
+    const KeyFrame& kf = map.keyframe(kf_id);
+    const FrameFeatures& f = kf.features;
+    std::vector<int> points;
+    const int t = NextTag();
+    for (int k : group) {
+      for (int p : map.keyframe(k).point_of) {
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
+      }
+    }
+    std::vector<int> matches(f.size(), -1);
+    for (int p : points) {
+      BestTwo b;
+      for (size_t i = 0; i < f.size(); ++i) b.Add(HammingDistance(map.point(p).descriptor, f.descriptors[i]), static_cast<int>(i));
+      if (!b.Passes(50, 0.8) || matches[static_cast<size_t>(b.index)] >= 0) continue;
+      matches[static_cast<size_t>(b.index)] = p;
+    }
+    std::vector<cv::Point3f> obj;
+    std::vector<cv::Point2f> img;
+    std::vector<int> kp;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (matches[i] < 0) continue;
+      const Eigen::Vector3d& X = map.point(matches[i]).position;
+      obj.emplace_back(static_cast<float>(X.x()), static_cast<float>(X.y()), static_cast<float>(X.z()));
+      img.emplace_back(static_cast<float>(f.points[i].x()), static_cast<float>(f.points[i].y()));
+      kp.push_back(static_cast<int>(i));
+    }
+    if (static_cast<int>(obj.size()) < opt.loop_keypoint_min_inliers / 2) return 0;
+    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    cv::Mat rvec, tvec;
+    std::vector<int> inl;
+    cv::setRNGSeed(kf_id);  // repeatable RANSAC
+    if (!cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, false, 300, 4.0f, 0.99, inl, cv::SOLVEPNP_EPNP) ||
+        static_cast<int>(inl.size()) < opt.loop_keypoint_min_inliers / 2) {
+      return 0;
+    }
+    cv::Matx33d R;
+    cv::Rodrigues(rvec, R);
+    *T = Pose3::Identity();
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) T->linear()(a, b) = R(a, b);
+      T->translation()[a] = tvec.at<double>(a);
+    }
+    const auto refine = [&](std::vector<int>* m) {
+      std::vector<PoseObservation> obs;
+      std::vector<int> of;
+      for (size_t i = 0; i < m->size(); ++i) {
+        if ((*m)[i] < 0) continue;
+        obs.push_back({map.point((*m)[i]).position, f.points[i], pyramid.inv_sigma2[static_cast<size_t>(f.octave[i])], 1.0, false});
+        of.push_back(static_cast<int>(i));
+      }
+      const int n = OptimizePose(cam, &obs, T);
+      for (size_t j = 0; j < obs.size(); ++j) {
+        if (obs[j].outlier) (*m)[static_cast<size_t>(of[j])] = -1;
+      }
+      return n;
+    };
+    std::vector<int> verified(f.size(), -1);
+    for (int i : inl) verified[static_cast<size_t>(kp[static_cast<size_t>(i)])] = matches[static_cast<size_t>(kp[static_cast<size_t>(i)])];
+    if (refine(&verified) < opt.loop_keypoint_min_inliers / 2) return 0;
+    SearchByProjection(f, kf.grid, points, *T, 4.0, &verified, false);
+    return refine(&verified);
+  }
+
+  // Why the markers contradict a keypoint loop's pose T for keyframe kf_id ("" if they do
+  // not): marker ids are unique, so they expose a place that only looks like an old one
+  // (repeated posters, doors). The markers of the old part of the map (first seen up to
+  // keyframe newest_old, so in the frame T is in) that T puts well inside the image,
+  // facing the camera and at least 20 px large must be detected there (within 20 px plus
+  // 5 % of the side), and no marker the keyframe detects may be elsewhere.
+  std::string MarkersContradict(int kf_id, const Pose3& T, int newest_old) const {
+    const KeyFrame& kf = map.keyframe(kf_id);
+    for (const auto& [id, mm] : map.markers()) {
+      if (!mm.valid || mm.observations.empty() || mm.observations.front().keyframe > newest_old) continue;
+      const auto corners = mm.CornersWorld();
+      std::array<Eigen::Vector2d, 4> uv;
+      bool inside = true;
+      for (size_t c = 0; c < 4 && inside; ++c) {
+        const Eigen::Vector3d pc = T * corners[c];
+        inside = pc.z() > 0.1;
+        if (inside) uv[c] = cam.Project(pc);
+        inside = inside && uv[c].x() >= 10 && uv[c].y() >= 10 && uv[c].x() < cam.width - 10 && uv[c].y() < cam.height - 10;
+      }
+      const MarkerObservation* seen = nullptr;
+      for (const auto& m : kf.features.markers) seen = m.id == id ? &m : seen;
+      if (!inside) {
+        if (seen) return "rejected: marker " + std::to_string(id) + " is in view, the loop's pose puts it outside";
+        continue;
+      }
+      double side = 0.0;
+      for (size_t c = 0; c < 4; ++c) side += 0.25 * (uv[c] - uv[(c + 1) % 4]).norm();
+      const Eigen::Vector3d normal = T.linear() * mm.T_w_m.linear().col(2);
+      const Eigen::Vector3d centre = T * mm.T_w_m.translation();
+      if (side < 20.0 || normal.dot(centre) > -0.3 * centre.norm()) continue;  // small, or seen edge-on
+      if (!seen) return "rejected: marker " + std::to_string(id) + " should be in view at the loop's pose, it is not";
+      double err = 0.0;
+      for (size_t c = 0; c < 4; ++c) err = std::max(err, (seen->corners_undistorted[c] - uv[c]).norm());
+      if (err > 20.0 + 0.05 * side) return "rejected: marker " + std::to_string(id) + " is " + std::to_string(static_cast<int>(err)) + " px from where the loop's pose puts it";
+    }
+    return "";
+  }
+
+  // Detects, verifies and settles a keypoint loop at keyframe kf_id (when `detect`), and
+  // indexes the keyframe. Returns whether a loop was applied.
+  bool CloseKeypointLoop(int kf_id, bool detect, FrameResult* r) {
+    const BowVector bow = KeyFrameWords(kf_id);
+    if (bow.empty()) return false;
+    bool applied = false;
+    double score = 0.0;
+    const auto candidates = detect ? KeypointLoopCandidates(kf_id, bow, &score) : decltype(KeypointLoopCandidates(kf_id, bow, &score)){};
+    for (const auto& [best, group] : candidates) {
+      const auto t0 = Clock::now();
+      Pose3 T = map.keyframe(kf_id).T_c_w;
+      const int inliers = VerifyKeypointLoop(kf_id, group, &T);
+      LoopEvent ev;
+      ev.kind = "keypoints";
+      ev.frame = map.keyframe(kf_id).frame_index;
+      ev.stamp = map.keyframe(kf_id).stamp;
+      ev.keyframe = kf_id;
+      ev.old_keyframes.assign(group.begin(), group.end());
+      ev.inliers = inliers;
+      ev.score = score;
+      std::ostringstream failed;
+      if (inliers < opt.loop_keypoint_min_inliers) {
+        failed << "rejected: " << inliers << " keypoint inliers, " << opt.loop_keypoint_min_inliers << " needed";
+      } else {
+        failed << MarkersContradict(kf_id, T, *group.rbegin());
+      }
+      const LoopOutcome outcome = SettleLoop(kf_id, T, group, failed.str(), &ev, r, [] {});
+      loop_events.back().verify_s = Seconds(t0, Clock::now());
+      if (outcome == LoopOutcome::kRejected) continue;
+      last_keypoint_loop_kf = kf_id;
+      loop_groups.clear();
+      applied = outcome == LoopOutcome::kApplied;
+      break;
+    }
+    keyframe_db.Add(kf_id, bow);
+    return applied;
   }
 
   std::set<int> walled_markers;           // markers that have been on a wall
@@ -1662,8 +1945,9 @@ struct System::Impl {
       for (const auto& [id, m] : map.markers()) wall_before[id] = map.WallOfMarker(id);
       rooms_before = map.rooms();
     }
-    const bool closed = !loop_candidates.empty() && CloseMarkerLoop(kf_id, r);
+    bool closed = !loop_candidates.empty() && CloseMarkerLoop(kf_id, r);
     loop_candidates.clear();
+    if (opt.loop_closing && opt.keypoint_loops) closed = CloseKeypointLoop(kf_id, !closed && r->loop < 0, r) || closed;
     if (opt.semantic) UpdateWalls(&map, opt.rooms, opt.walls);
     if (ba_options.rooms) UpdateRooms(&map, *opt.rooms, opt.room_layer);
     if (closed) {

@@ -16,6 +16,7 @@
 #include "slam/map.h"
 #include "slam/optimizer.h"
 #include "slam/orb_extractor.h"
+#include "slam/place_recognition.h"
 #include "slam/pose_graph.h"
 #include "slam/room_dictionary.h"
 #include "slam/rooms.h"
@@ -115,6 +116,25 @@ struct SlamOptions {
   double loop_max_correction_deg = 10.0;
   double loop_min_correction_m = 0.01;
   double loop_min_correction_deg = 0.3;
+  // Keypoint loop closure (with loop_closing; ORB-SLAM's): each keyframe's bag of words
+  // (slam/place_recognition.h, a vocabulary trained on the map's own keyframes once it
+  // has vocabulary_keyframes of them, and again each time it has doubled) is queried
+  // against the keyframes outside its covisible neighbours and older than
+  // loop_min_keyframes. Candidates score at least the lowest score of the keyframe's own
+  // neighbours; a candidate's group (it and its covisible neighbours) must come back
+  // for loop_keypoint_consistency keyframes in a row (the loop_keypoint_verify best of
+  // them are verified). Verified geometrically: the
+  // keyframe's keypoints matched to the group's map points by descriptor, PnP RANSAC,
+  // a guided search by projection and a refinement with at least
+  // loop_keypoint_min_inliers inliers; the pose found then closes the loop as a marker's
+  // does (pose graph, fusion, global bundle adjustment), with the same correction bounds.
+  bool keypoint_loops = true;
+  bool marker_loops = true;  // with loop_closing (off: keypoint loops only, an ablation)
+  int vocabulary_keyframes = 10;
+  int loop_keypoint_consistency = 3;
+  int loop_keypoint_min_inliers = 50;
+  int loop_keypoint_verify = 2;  // candidate groups verified per keyframe, at most
+  VocabularyOptions vocabulary;
   PoseGraphOptions pose_graph;
   // Lost for bridge_after_s in a metric map and not relocalised (the camera walked on
   // into unmapped space), tracking re-starts in the same map: from an unambiguous new
@@ -170,7 +190,8 @@ struct SlamOptions {
   void Check() const;  // throws InputError
 };
 
-// One marker loop: detected at a keyframe, then applied, found consistent, or rejected.
+// One loop (of markers or keypoints): detected at a keyframe, then applied, found
+// consistent, or rejected.
 struct LoopEvent {
   int frame = -1;
   double stamp = 0.0;
@@ -180,10 +201,14 @@ struct LoopEvent {
   bool applied = false;
   bool rejected = false;           // failed verification: not applied, markers back to tracking
   std::vector<int> markers;        // dictionary ids of the re-observed markers
-  std::vector<int> old_keyframes;  // the keyframes that had seen them
+  std::vector<int> old_keyframes;  // the keyframes that had seen them (keypoint loops: the matched group)
+  std::vector<double> old_stamps;  // ... their stamps
   double path_m = 0.0;             // keyframe path since the newest of those
   double correction_m = 0.0, correction_deg = 0.0;  // of the loop keyframe's pose
   int fused_points = 0;            // old map points merged into or observed by the new part
+  int inliers = 0;                 // keypoint loops: the verified matches to the old map's points
+  double score = 0.0;              // keypoint loops: the best candidate's bag-of-words score
+  double verify_s = 0.0;           // keypoint loops: verification time
   PoseGraphStats pose_graph;
   LocalBaStats global_ba;
 };

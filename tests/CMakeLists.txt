@@ -37,6 +37,7 @@ mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_i
 mhslam_test(slam_rooms_test mhslam_slam Ceres::ceres)
 mhslam_test(slam_loop_test mhslam_slam)
 mhslam_test(slam_rolling_shutter_test mhslam_slam mhslam_synth opencv_imgproc)
+mhslam_test(slam_place_recognition_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgproc)
 mhslam_test(slam_map_io_test mhslam_testing_synth mhslam_slam mhslam_synth)
 add_dependencies(slam_map_io_test mhslam)
 mhslam_test(cli_test)
@@ -44,7 +45,7 @@ add_dependencies(cli_test mhslam)
 # The SLAM run tests share one rendered sequence cached in the build tree (rendered by
 # the first test process, reused by the others: the lock keeps them from racing).
 add_executable(slam_system_test slam_system_test.cpp)
-target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
+target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_testing_synth mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
                       Ceres::ceres nlohmann_json::nlohmann_json mhslam_warnings)
 target_compile_definitions(slam_system_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(slam_system_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_marker_wall)

@@ -1,6 +1,8 @@
 // The SLAM core: analytic Jacobians of the bundle-adjustment costs against numeric
 // differentiation, pose refinement on known geometry, and the whole run on a rendered
 // sequence (tracked ratio, ATE against the ground truth, repeatability).
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -26,6 +28,7 @@
 #include "tests/testing.h"
 #include "tests/testing_sources.h"
 #include "tests/testing_ba.h"
+#include "tests/testing_synth.h"
 #include "synth/scene_io.h"
 #include "synth/sequence_writer.h"
 
@@ -521,6 +524,7 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
   o.out_dir = out;
   o.quiet = true;
   o.slam.loop_closing = true;
+  o.slam.keypoint_loops = false;  // KeypointLoopsAreVerifiedOnlyAtRevisits has those
   auto source = OpenSequenceFolder(seq);
   const RunSummary s = RunSlam(source.get(), o);
   RecordProperty("loops", std::to_string(s.loops));
@@ -545,6 +549,62 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
   }
   EXPECT_EQ(accepted, s.loops);
   EXPECT_GE(s.loops, 1u);
+}
+
+// Keypoint loops (bag of words, slam/place_recognition.h) on a corridor walked east, back
+// west and east again, marker loops off: the places the second eastward walk revisits
+// are found, and every candidate that passes verification (enough PnP inliers, markers
+// not contradicting it) is such a revisit by the ground truth: within 2 m of one of the
+// old keyframes it matched, looking the same way within 45 deg. Whether a verified loop
+// is applied is the correction bound's call (the corridor's 180 deg turns on the spot
+// leave more drift than it allows), so it is not asserted here.
+TEST_F(SlamRun, KeypointLoopsAreVerifiedOnlyAtRevisits) {
+  const std::string text = testing::kRevisitCorridorScene;
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/revisit_corridor_15fps_1spp";
+  ro.fps = 15;
+  ro.spp = 1;
+  ro.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, "revisit_corridor"), text, ro);
+  const std::string out = tmp_->File("keypoint_loops");
+  RunOptions o;
+  o.out_dir = out;
+  o.quiet = true;
+  o.slam.loop_closing = true;
+  o.slam.marker_loops = false;
+  auto source = OpenSequenceFolder(ro.out_dir);
+  const RunSummary s = RunSlam(source.get(), o);
+  EXPECT_GE(s.TrackedRatio(), 0.9);
+  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  const auto gt_pose = [&](double stamp) {
+    size_t best = 0;
+    for (size_t i = 0; i < gt.size(); ++i) best = std::abs(gt.stamps[i] - stamp) < std::abs(gt.stamps[best] - stamp) ? i : best;
+    return std::make_pair(gt.positions[best], Eigen::Vector3d(gt.orientations[best] * Eigen::Vector3d::UnitZ()));
+  };
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(out + "/stats.json"));
+  int verified = 0, candidates = 0;
+  for (const auto& loop : stats["loops"]) {
+    EXPECT_EQ(loop["kind"], "keypoints");
+    ++candidates;
+    const std::string verdict = loop["verdict"];
+    if (verdict.find("keypoint inliers") != std::string::npos || verdict.rfind("rejected: marker", 0) == 0) continue;
+    ++verified;
+    EXPECT_GE(loop["inliers"].get<int>(), o.slam.loop_keypoint_min_inliers);
+    const auto [p, forward] = gt_pose(loop["stamp"].get<double>());
+    double nearest = 1e9, angle = 180.0;
+    for (const auto& st : loop["old_stamps"]) {
+      const auto [q, f] = gt_pose(st.get<double>());
+      if ((q - p).norm() < nearest) {
+        nearest = (q - p).norm();
+        angle = std::acos(std::clamp(f.dot(forward), -1.0, 1.0)) * 180.0 / M_PI;
+      }
+    }
+    EXPECT_LT(nearest, 2.0) << loop.dump();
+    EXPECT_LT(angle, 45.0) << loop.dump();
+  }
+  RecordProperty("candidates", std::to_string(candidates));
+  RecordProperty("verified", std::to_string(verified));
+  EXPECT_GE(verified, 1);
 }
 
 // Keypoints only, on the first 4 s (walking down the corridor): a two-view start.
