@@ -105,6 +105,7 @@ Vocabulary Vocabulary::Train(const std::vector<const std::vector<Descriptor>*>& 
       if (n++ % stride == 0) sample.push_back(d);
     }
   }
+  v.depth_ = o.depth;
   std::mt19937 rng(o.seed);
   // Breadth first: a node's children are contiguous in nodes_.
   struct Pending {
@@ -154,9 +155,11 @@ Vocabulary Vocabulary::Train(const std::vector<const std::vector<Descriptor>*>& 
   return v;
 }
 
-int Vocabulary::Word(const Descriptor& d) const {
+int Vocabulary::Word(const Descriptor& d) const { return nodes_[static_cast<size_t>(NodeAt(d, depth_))].word; }
+
+int Vocabulary::NodeAt(const Descriptor& d, int level) const {
   int node = 0;
-  while (nodes_[static_cast<size_t>(node)].children > 0) {
+  for (int l = 0; l < level && nodes_[static_cast<size_t>(node)].children > 0; ++l) {
     const Node& n = nodes_[static_cast<size_t>(node)];
     int best = 257, best_c = n.first_child;
     for (int c = n.first_child; c < n.first_child + n.children; ++c) {
@@ -168,7 +171,7 @@ int Vocabulary::Word(const Descriptor& d) const {
     }
     node = best_c;
   }
-  return nodes_[static_cast<size_t>(node)].word;
+  return node;
 }
 
 BowVector Vocabulary::Transform(const std::vector<Descriptor>& descriptors) const {

@@ -45,6 +45,11 @@ class Vocabulary {
   bool empty() const { return idf_.empty(); }
   int words() const { return static_cast<int>(idf_.size()); }
   int Word(const Descriptor& d) const;  // the leaf reached by the nearest centres
+  // The node the descent reaches after `level` steps (0: the root; a leaf above that
+  // level is its own node): descriptors in the same node are candidate matches, as
+  // ORB-SLAM's direct index has them (a match across a node border is lost).
+  int NodeAt(const Descriptor& d, int level) const;
+  int depth() const { return depth_; }
   double Idf(int word) const { return idf_[static_cast<size_t>(word)]; }
   BowVector Transform(const std::vector<Descriptor>& descriptors) const;
   static double Score(const BowVector& a, const BowVector& b);
@@ -58,6 +63,7 @@ class Vocabulary {
   };
   std::vector<Node> nodes_;  // nodes_[0] is the root
   std::vector<double> idf_;  // by word
+  int depth_ = 0;
 };
 
 // Keyframes by their bag-of-words vectors, with an inverted file (word -> keyframes).

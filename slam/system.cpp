@@ -1797,10 +1797,17 @@ struct System::Impl {
         if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
       }
     }
+    // Descriptor matches within the vocabulary's nodes two levels above the words (10^2
+    // of them): a hundredth of the comparisons of matching every pair.
+    const int level = std::max(1, vocabulary.depth() - 2);
+    std::map<int, std::vector<int>> keypoints_in;
+    for (size_t i = 0; i < f.size(); ++i) keypoints_in[vocabulary.NodeAt(f.descriptors[i], level)].push_back(static_cast<int>(i));
     std::vector<int> matches(f.size(), -1);
     for (int p : points) {
+      const auto bucket = keypoints_in.find(vocabulary.NodeAt(map.point(p).descriptor, level));
+      if (bucket == keypoints_in.end()) continue;
       BestTwo b;
-      for (size_t i = 0; i < f.size(); ++i) b.Add(HammingDistance(map.point(p).descriptor, f.descriptors[i]), static_cast<int>(i));
+      for (int i : bucket->second) b.Add(HammingDistance(map.point(p).descriptor, f.descriptors[static_cast<size_t>(i)]), i);
       if (!b.Passes(50, 0.8) || matches[static_cast<size_t>(b.index)] >= 0) continue;
       matches[static_cast<size_t>(b.index)] = p;
     }

@@ -56,6 +56,12 @@ TEST(PlaceRecognition, TrainingIsDeterministicAndVectorsAreNormalised) {
   for (const auto& im : images) {
     for (const Descriptor& d : im) ASSERT_EQ(v1.Word(d), v2.Word(d));
   }
+  // A word's node at each level is the one the descent passes through.
+  EXPECT_EQ(v1.depth(), 3);
+  for (const Descriptor& d : images[5]) {
+    ASSERT_EQ(v1.NodeAt(d, 0), 0);
+    ASSERT_EQ(v1.NodeAt(d, v1.depth()), v1.NodeAt(d, v1.depth() + 1));
+  }
   const BowVector bow = v1.Transform(images[3]);
   double sum = 0.0;
   for (size_t i = 0; i < bow.size(); ++i) {
