@@ -23,6 +23,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
+// T_c_w from OpenCV's PnP output (Rodrigues vector, translation).
+Pose3 PoseFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  Pose3 T = Pose3::Identity();
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) T.linear()(a, b) = R(a, b);
+    T.translation()[a] = tvec.at<double>(a);
+  }
+  return T;
+}
+
 // The best and second-best descriptor distances seen, for the ratio test.
 struct BestTwo {
   int best = 256, second = 256, index = -1;
@@ -519,13 +531,7 @@ struct System::Impl {
           static_cast<int>(inl.size()) < opt.min_inliers) {
         continue;
       }
-      cv::Matx33d R;
-      cv::Rodrigues(rvec, R);
-      Pose3 T = Pose3::Identity();
-      for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b) T.linear()(a, b) = R(a, b);
-        T.translation()[a] = tvec.at<double>(a);
-      }
+      Pose3 T = PoseFromRvecTvec(rvec, tvec);
       std::vector<PoseObservation> obs;
       for (int i : inl) {
         obs.push_back({map.point(pid[static_cast<size_t>(i)]).position, f.points[static_cast<size_t>(kp[static_cast<size_t>(i)])],
@@ -1713,10 +1719,15 @@ struct System::Impl {
   // ORB-SLAM's loop detection: the groups of old keyframes (a candidate and its covisible
   // neighbours) that look like keyframe kf_id and have done so for
   // loop_keypoint_consistency keyframes in a row, each with its best-scoring keyframe.
-  std::vector<std::pair<int, std::set<int>>> KeypointLoopCandidates(int kf_id, const BowVector& bow, double* best_score) {
+  struct KeypointLoopCandidate {
+    int best;                // the group's best-scoring keyframe
+    std::set<int> group;     // it and its old covisible neighbours
+    double score;            // the best keyframe's bag-of-words score
+  };
+  std::vector<KeypointLoopCandidate> KeypointLoopCandidates(int kf_id, const BowVector& bow) {
     const KeyFrame& kf = map.keyframe(kf_id);
     const int newest_old = kf_id - opt.loop_min_keyframes;
-    std::vector<std::pair<int, std::set<int>>> accepted;
+    std::vector<KeypointLoopCandidate> accepted;
     // The lowest score among the keyframe's covisible neighbours (those sharing at least
     // 15 points, ORB-SLAM's covisibility edges; all of them if none does).
     double min_score = 1.0;
@@ -1776,8 +1787,7 @@ struct System::Impl {
       now.push_back({g.keyframes, consistency});
       if (consistency >= opt.loop_keypoint_consistency && static_cast<int>(accepted.size()) < opt.loop_keypoint_verify &&
           taken.insert(g.best).second) {
-        accepted.emplace_back(g.best, g.keyframes);
-        *best_score = std::max(*best_score, score_of[g.best]);
+        accepted.push_back({g.best, g.keyframes, score_of[g.best]});
       }
     }
     loop_groups = std::move(now);
@@ -1830,13 +1840,7 @@ struct System::Impl {
         static_cast<int>(inl.size()) < opt.loop_keypoint_min_inliers / 2) {
       return 0;
     }
-    cv::Matx33d R;
-    cv::Rodrigues(rvec, R);
-    *T = Pose3::Identity();
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) T->linear()(a, b) = R(a, b);
-      T->translation()[a] = tvec.at<double>(a);
-    }
+    *T = PoseFromRvecTvec(rvec, tvec);
     const auto refine = [&](std::vector<int>* m) {
       std::vector<PoseObservation> obs;
       std::vector<int> of;
@@ -1902,9 +1906,8 @@ struct System::Impl {
     const BowVector bow = KeyFrameWords(kf_id);
     if (bow.empty()) return false;
     bool applied = false;
-    double score = 0.0;
-    const auto candidates = detect ? KeypointLoopCandidates(kf_id, bow, &score) : decltype(KeypointLoopCandidates(kf_id, bow, &score)){};
-    for (const auto& [best, group] : candidates) {
+    const std::vector<KeypointLoopCandidate> candidates = detect ? KeypointLoopCandidates(kf_id, bow) : std::vector<KeypointLoopCandidate>{};
+    for (const auto& [best, group, score] : candidates) {
       const auto t0 = Clock::now();
       Pose3 T = map.keyframe(kf_id).T_c_w;
       const int inliers = VerifyKeypointLoop(kf_id, group, &T);

@@ -207,7 +207,7 @@ struct LoopEvent {
   double correction_m = 0.0, correction_deg = 0.0;  // of the loop keyframe's pose
   int fused_points = 0;            // old map points merged into or observed by the new part
   int inliers = 0;                 // keypoint loops: the verified matches to the old map's points
-  double score = 0.0;              // keypoint loops: the best candidate's bag-of-words score
+  double score = 0.0;              // keypoint loops: the matched keyframe's bag-of-words score
   double verify_s = 0.0;           // keypoint loops: verification time
   PoseGraphStats pose_graph;
   LocalBaStats global_ba;
