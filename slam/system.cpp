@@ -1925,8 +1925,8 @@ struct System::Impl {
       } else {
         failed << MarkersContradict(kf_id, T, *group.rbegin());
       }
+      ev.verify_s = Seconds(t0, Clock::now());  // the pose graph and adjustment are timed apart
       const LoopOutcome outcome = SettleLoop(kf_id, T, group, failed.str(), &ev, r, [] {});
-      loop_events.back().verify_s = Seconds(t0, Clock::now());
       if (outcome == LoopOutcome::kRejected) continue;
       last_keypoint_loop_kf = kf_id;
       loop_groups.clear();
