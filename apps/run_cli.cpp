@@ -50,6 +50,9 @@ void AddRunCommand(CLI::App& app) {
                "with --loops: keypoint (bag-of-words) loops only");
   cmd->add_flag("--bridge", [a](int64_t) { a->options.slam.bridge = true; },
                "lost 3 s in unmapped space: re-start tracking in the same map at the extrapolated pose (experimental)");
+  cmd->add_flag("--ambiguous-markers", [a](int64_t) { a->options.slam.ambiguous_marker_max_points = 50; },
+               "where keyframes hold fewer than 50 map points (a blank wall), map a head-on, ambiguous marker on its "
+               "better IPPE solution after two keyframes (experimental)");
   cmd->add_flag("--no-frame-to-frame", [a](int64_t) { a->options.slam.frame_to_frame = false; },
                "no frame-to-frame tracking where the map does not reach the view (ablation)");
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },

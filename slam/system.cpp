@@ -92,6 +92,9 @@ void SlamOptions::Check() const {
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   if (!(scale_min_parallax_deg > 0.0)) throw InputError("scale_min_parallax_deg must be > 0");
+  if (ambiguous_marker_views < 2 || ambiguous_marker_max_points < 0) {
+    throw InputError("ambiguous_marker_views must be >= 2, ambiguous_marker_max_points >= 0");
+  }
   if (!(init_fallback_marker_side_px <= init_min_marker_side_px) || !(init_max_wait_s >= 0.0)) {
     throw InputError("init_fallback_marker_side_px must be <= init_min_marker_side_px, init_max_wait_s >= 0");
   }
@@ -1166,7 +1169,12 @@ struct System::Impl {
         break;
       }
     }
-    if (best_err < 3.0 && other > 2.0 * best_err) {
+    if (best_err >= 3.0) return;
+    int newest_points = 0;  // the map points of the newest keyframe that sees it
+    for (int p : map.keyframe(mm->observations.back().keyframe).point_of) newest_points += p >= 0 && !map.point(p).bad;
+    const bool starved = newest_points < opt.ambiguous_marker_max_points &&
+                         static_cast<int>(mm->observations.size()) >= opt.ambiguous_marker_views;
+    if (other > 2.0 * best_err || starved) {
       mm->T_w_m = best_T;
       mm->valid = true;
     }

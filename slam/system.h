@@ -80,6 +80,20 @@ struct SlamOptions {
   // from their normal while the camera walks past (seq04: 4.3-4.9 deg between the first
   // and last keyframes that see them).
   double scale_min_parallax_deg = 3.0;
+  // A small marker seen head-on stays ambiguous for many keyframes: its two IPPE
+  // solutions explain every view alike. With ambiguous_marker_max_points > 0, where
+  // keypoints cannot carry the track (the newest keyframe that sees it holds fewer map
+  // points than that: a blank wall), the better solution over all its views is taken
+  // once ambiguous_marker_views keyframes see it, so tracking goes on from marker to
+  // marker and the bundle adjustment refines the pose as the views spread. Off by
+  // default (`--ambiguous-markers` sets 50): on a blank wall of head-on markers (noise
+  // seed 3) 89 % of the frames were tracked instead of 5 %, and on the ci forms (three
+  // seeds, baseline) marker_wall_small 93.1 % instead of 67.5 % (ATE 0.099 -> 0.107 m),
+  // seq03 0.52 -> 0.37 m, seq05 0.22 -> 0.25 m, the five others unchanged; but seed 1,
+  // the ci profile's, put seq05 at 0.078 -> 0.164 m and left marker_wall_small's semantic
+  // mode 45 % behind its baseline (0.132 against 0.091 m).
+  int ambiguous_marker_views = 2;
+  int ambiguous_marker_max_points = 0;
   // A new point nearer a keyframe than this share of the nearest of the points it
   // already sees (their 5th percentile depth) is not created: a keyframe placed on few
   // matches triangulates its neighbours' keypoints into a layer in front of the camera

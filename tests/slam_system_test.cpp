@@ -342,6 +342,66 @@ TEST_F(SlamRun, TracksInMetricScaleAndIsRepeatable) {
   }
 }
 
+// Eight markers on a blank wall (hardly a keypoint in view), the camera strafing along
+// it 2.3 m away and facing it, so that each marker is seen nearly head-on and its IPPE
+// pose stays ambiguous. Only the markers can carry the track: with the ambiguous ones
+// taken on their better solution where keypoints are missing (ambiguous_marker_max_points,
+// off by default), it goes on from marker to marker; without, it is lost once the
+// first marker leaves the view (noise seed 3).
+TEST_F(SlamRun, MarkersCarryTheTrackAlongABlankWall) {
+  const char* const text = R"(name: blank_marker_wall
+materials:
+  - {name: blank, family: plaster, color: [0.70, 0.70, 0.67], contrast: 0.3, seed: 7}
+spaces:
+  - {id: hall, kind: room, min: [0, 0], max: [8, 5], height: 2.7, materials: {walls: blank}}
+markers:
+  list:
+    - {id: 11, wall: hall/north, along: 1.0, height: 1.10}
+    - {id: 12, wall: hall/north, along: 1.9, height: 1.30}
+    - {id: 13, wall: hall/north, along: 2.8, height: 1.00}
+    - {id: 14, wall: hall/north, along: 3.7, height: 1.25}
+    - {id: 15, wall: hall/north, along: 4.6, height: 1.05}
+    - {id: 16, wall: hall/north, along: 5.5, height: 1.20}
+    - {id: 17, wall: hall/north, along: 6.4, height: 1.10}
+    - {id: 18, wall: hall/north, along: 7.3, height: 1.30}
+camera: {exposure_s: 0.008, readout_s: 0.02}
+trajectory:
+  heading: hold
+  hold_heading_deg: 90
+  speed: 0.6
+  mount_height: 0.75
+  mount_pitch_deg: 10
+  mount_forward: 0.3
+  waypoints: [[1.0, 2.4], [7.0, 2.4]]
+)";
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/blank_marker_wall_15fps_1spp_s3";
+  ro.fps = 15;
+  ro.spp = 1;
+  ro.seed = 3;
+  ro.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, "blank_marker_wall"), text, ro);
+  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  auto run = [&](const std::string& name, int max_points) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.ambiguous_marker_max_points = max_points;
+    auto source = OpenSequenceFolder(ro.out_dir);
+    return RunSlam(source.get(), o);
+  };
+  const RunSummary off = run("blank_off", 0);
+  const RunSummary on = run("blank_on", 50);  // --ambiguous-markers
+  RecordProperty("tracked_off", std::to_string(off.TrackedRatio()));
+  RecordProperty("tracked_on", std::to_string(on.TrackedRatio()));
+  EXPECT_LT(off.TrackedRatio(), 0.5);  // the scene needs it
+  EXPECT_GE(on.TrackedRatio(), 0.85);
+  const Trajectory est = ReadTrajectory(tmp_->File("blank_on") + "/trajectory.txt");
+  const eval::AteResult se3 = eval::ComputeAte(gt, est, eval::AteOptions());
+  RecordProperty("ate_se3_rmse", std::to_string(se3.stats.rmse));
+  EXPECT_LE(se3.stats.rmse, 0.04 * gt.PathLength());
+}
+
 // The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds; at the
 // scene's 30 frames/s, or at `fps`.
 std::string Corridor(double end_s = 0.0, int fps = 0) {
