@@ -1170,10 +1170,10 @@ struct System::Impl {
       }
     }
     if (best_err >= 3.0) return;
-    int newest_points = 0;  // the map points of the newest keyframe that sees it
-    for (int p : map.keyframe(mm->observations.back().keyframe).point_of) newest_points += p >= 0 && !map.point(p).bad;
-    const bool starved = newest_points < opt.ambiguous_marker_max_points &&
-                         static_cast<int>(mm->observations.size()) >= opt.ambiguous_marker_views;
+    // where keypoints cannot carry the track (SlamOptions::ambiguous_marker_max_points)
+    const bool starved = static_cast<int>(mm->observations.size()) >= opt.ambiguous_marker_views &&
+                         map.keyframe(mm->observations.back().keyframe).TrackedPoints(map, 1) <
+                             opt.ambiguous_marker_max_points;
     if (other > 2.0 * best_err || starved) {
       mm->T_w_m = best_T;
       mm->valid = true;
