@@ -254,6 +254,9 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
     const size_t n_cov = r.Count("covisibility entries", 8);
     for (size_t j = 0; j < n_cov; ++j) {
       const int other = r.Index("covisible keyframe", n_kf);
+      for (const auto& [o, weight] : covis[k]) {
+        if (o == other) r.Fail("keyframe " + std::to_string(k) + " lists covisible keyframe " + std::to_string(other) + " twice");
+      }
       covis[k].emplace_back(other, r.Get<int32_t>("covisibility weight"));
     }
     kf.grid = FeatureGrid(f.points, calib.image_width, calib.image_height);
@@ -277,7 +280,9 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
     for (size_t j = 0; j < n_obs; ++j) {
       const int k = r.Index("observing keyframe", n_kf);
       const int idx = r.Index("observed keypoint", map.keyframe(k).features.size());
-      mp.observations[k] = idx;
+      if (!mp.observations.emplace(k, idx).second) {
+        r.Fail("map point " + std::to_string(p) + " lists keyframe " + std::to_string(k) + " twice");
+      }
     }
   }
   for (size_t k = 0; k < n_kf; ++k) {
@@ -288,6 +293,14 @@ Map LoadMap(const std::string& path, const CameraCalibration& calib) {
           (p >= 0 && map.point(p).observations.count(static_cast<int>(k)) == 0)) {
         r.Fail("keyframe " + std::to_string(k) + " keypoint " + std::to_string(i) + " names map point " +
                std::to_string(p) + ", which does not list it");
+      }
+    }
+  }
+  for (size_t p = 0; p < n_points; ++p) {
+    for (const auto& [k, idx] : map.point(static_cast<int>(p)).observations) {
+      if (map.keyframe(k).point_of[static_cast<size_t>(idx)] != static_cast<int>(p)) {
+        r.Fail("map point " + std::to_string(p) + " names keypoint " + std::to_string(idx) + " of keyframe " +
+               std::to_string(k) + ", which names another point");
       }
     }
   }
