@@ -53,6 +53,8 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--ambiguous-markers", [a](int64_t) { a->options.slam.ambiguous_marker_max_points = 50; },
                "where keyframes hold fewer than 50 map points (a blank wall), map a head-on, ambiguous marker on its "
                "better IPPE solution after two keyframes (experimental)");
+  cmd->add_flag("--no-marker-views-init", [a](int64_t) { a->options.slam.marker_views_init = false; },
+               "do not start the map from two views of ambiguous markers (ablation)");
   cmd->add_flag("--no-frame-to-frame", [a](int64_t) { a->options.slam.frame_to_frame = false; },
                "no frame-to-frame tracking where the map does not reach the view (ablation)");
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },

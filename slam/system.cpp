@@ -92,6 +92,7 @@ void SlamOptions::Check() const {
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   if (!(scale_min_parallax_deg > 0.0)) throw InputError("scale_min_parallax_deg must be > 0");
+  if (!(marker_views_max_error_px > 0.0)) throw InputError("marker_views_max_error_px must be > 0");
   if (ambiguous_marker_views < 2 || ambiguous_marker_max_points < 0) {
     throw InputError("ambiguous_marker_views must be >= 2, ambiguous_marker_max_points >= 0");
   }
@@ -153,6 +154,7 @@ struct System::Impl {
     FrameFeatures features;
   };
   std::optional<InitReference> init_ref;  // two-view initialisation's first view
+  std::optional<InitReference> marker_init_ref;  // InitialiseFromMarkerViews' first view
   bool metric = true;                     // false after a two-view start until a marker fixes the scale
   int resets = 0;
   int loaded_keyframes = 0;  // System::LoadMap
@@ -890,6 +892,7 @@ struct System::Impl {
         stamp - *first_candidate_stamp < opt.init_max_wait_s) {
       best = -1;
     }
+    if (best < 0 && opt.marker_views_init && InitialiseFromMarkerViews(f, index, stamp, r)) return true;
     if (best < 0) {
       // Markers give metric scale at once: wait a while for one before starting from two views.
       // (Only when markers are about: without any, two views at once.)
@@ -901,6 +904,79 @@ struct System::Impl {
     r->keyframe = true;
     last_T_c_w = Pose3::Identity();
     velocity.reset();
+    return true;
+  }
+
+  // Initialisation from two views of ambiguous markers (UcoSLAM's): while no marker's pose
+  // is unambiguous in one view, a view with at least two markers of init_fallback_marker_
+  // side_px is kept, and a later one that sees two of them again gives the camera's
+  // metric motion between the two: of the motions each marker's four pairings of IPPE
+  // solutions imply, the one under which the markers explain both views best. It is
+  // taken when that holds to marker_views_max_error_px and at least one marker's pose
+  // is resolved by the two views (TryInitMarker's rule: its better candidate explains
+  // both at under half the error of the other); both views become keyframes.
+  bool InitialiseFromMarkerViews(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
+    std::vector<size_t> big;
+    for (size_t j = 0; j < f.markers.size(); ++j) {
+      if (f.markers[j].side_px >= opt.init_fallback_marker_side_px) big.push_back(j);
+    }
+    if (big.size() < 2) return false;
+    if (!marker_init_ref || index - marker_init_ref->index > opt.two_view_max_gap_frames) {
+      marker_init_ref = InitReference{index, stamp, f};
+      return false;
+    }
+    const FrameFeatures& f0 = marker_init_ref->features;
+    std::vector<std::pair<size_t, size_t>> common;  // (index in f0, in f)
+    for (size_t j : big) {
+      for (size_t i = 0; i < f0.markers.size(); ++i) {
+        if (f0.markers[i].id == f.markers[j].id && f0.markers[i].side_px >= opt.init_fallback_marker_side_px) {
+          common.emplace_back(i, j);
+        }
+      }
+    }
+    if (common.size() < 2) {
+      marker_init_ref = InitReference{index, stamp, f};
+      return false;
+    }
+    // Each candidate motion T_c1_c0: the mean over the markers of their best candidate's
+    // error, and how many of them the two views resolve.
+    struct Motion {
+      double err;
+      int resolved;
+      Pose3 T;
+    };
+    std::vector<Motion> motions;
+    for (const auto& [i0, j0] : common) {
+      for (int s0 = 0; s0 < 2; ++s0) {
+        for (int s1 = 0; s1 < 2; ++s1) {
+          Motion m{0.0, 0, f.markers[j0].T_c_m[static_cast<size_t>(s1)] * f0.markers[i0].T_c_m[static_cast<size_t>(s0)].inverse()};
+          for (const auto& [i, j] : common) {
+            const auto [err, other, T_w_m] =
+                BestMarkerCandidate({{Pose3::Identity(), &f0.markers[i]}, {m.T, &f.markers[j]}}, opt.markers.marker_size);
+            m.err += err / static_cast<double>(common.size());
+            m.resolved += err < opt.marker_views_max_error_px && other > 2.0 * err ? 1 : 0;
+          }
+          motions.push_back(m);
+        }
+      }
+    }
+    std::sort(motions.begin(), motions.end(), [](const Motion& a, const Motion& b) { return a.err < b.err; });
+    const Motion& best = motions.front();
+    // The motion must be unambiguous too: any other that differs (by 2 cm or 1 deg) explains
+    // the views at least twice as badly.
+    for (const Motion& m : motions) {
+      const Pose3 d = m.T * best.T.inverse();
+      if ((d.translation().norm() > 0.02 || RotationAngle(d.linear()) > M_PI / 180.0) && m.err < 2.0 * best.err) return false;
+    }
+    if (best.err >= opt.marker_views_max_error_px || best.resolved == 0) return false;
+    const Pose3 best_T = best.T;
+    CreateKeyFrame(f0, marker_init_ref->index, marker_init_ref->stamp, Pose3::Identity(), std::vector<int>(f0.size(), -1));
+    CreateKeyFrame(f, index, stamp, best_T, std::vector<int>(f.size(), -1));
+    map.UpdateCovisibility(last_kf - 1);
+    r->keyframe = true;
+    last_T_c_w = best_T;
+    velocity.reset();
+    marker_init_ref.reset();
     return true;
   }
 
@@ -1119,6 +1195,39 @@ struct System::Impl {
     return false;
   }
 
+  // Of the IPPE solutions of a marker's views (camera T_c_w, observation), the marker
+  // pose T_w_m that explains all the views best: its RMS corner error over them, the
+  // error of the best candidate turned more than 20 deg from it (the other solution),
+  // and the pose.
+  std::tuple<double, double, Pose3> BestMarkerCandidate(const std::vector<std::pair<Pose3, const MarkerObservation*>>& views,
+                                                        double size) const {
+    std::vector<std::pair<double, Pose3>> cands;
+    const auto corners = MarkerCorners(size);
+    for (const auto& [T_c_w, m] : views) {
+      for (int s = 0; s < 2; ++s) {
+        const Pose3 T_w_m = T_c_w.inverse() * m->T_c_m[static_cast<size_t>(s)];
+        double err = 0.0;
+        for (const auto& [T_v, mv] : views) {
+          for (int c = 0; c < 4; ++c) {
+            const Eigen::Vector3d pc = T_v * (T_w_m * corners[static_cast<size_t>(c)]);
+            err += pc.z() <= 1e-3 ? 1e4 : (mv->corners_undistorted[static_cast<size_t>(c)] - cam.Project(pc)).squaredNorm();
+          }
+        }
+        cands.emplace_back(std::sqrt(err / (4.0 * static_cast<double>(views.size()))), T_w_m);
+      }
+    }
+    std::sort(cands.begin(), cands.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    const auto& [best_err, best_T] = cands.front();
+    double other = 1e9;
+    for (const auto& [e, T] : cands) {
+      if (RotationAngle(T.linear().transpose() * best_T.linear()) > 20.0 * M_PI / 180.0) {
+        other = e;
+        break;
+      }
+    }
+    return {best_err, other, best_T};
+  }
+
   void TryInitMarker(MapMarker* mm) {
     if (!metric) FixScale(*mm);
     if (!metric) return;
@@ -1142,33 +1251,12 @@ struct System::Impl {
     }
     if (mm->observations.size() < 2) return;
     // Ambiguous views: the candidate (each view's two solutions) that explains all views.
-    std::vector<std::pair<double, Pose3>> cands;
+    std::vector<std::pair<Pose3, const MarkerObservation*>> views;
     for (const auto& o : mm->observations) {
       const KeyFrame& kf = map.keyframe(o.keyframe);
-      for (int s = 0; s < 2; ++s) {
-        const Pose3 T_w_m = kf.T_c_w.inverse() * kf.features.markers[static_cast<size_t>(o.index)].T_c_m[static_cast<size_t>(s)];
-        double err = 0.0;
-        const auto corners = MarkerCorners(mm->size);
-        for (const auto& v : mm->observations) {
-          const KeyFrame& kv = map.keyframe(v.keyframe);
-          const auto& mv = kv.features.markers[static_cast<size_t>(v.index)];
-          for (int c = 0; c < 4; ++c) {
-            const Eigen::Vector3d pc = kv.T_c_w * (T_w_m * corners[static_cast<size_t>(c)]);
-            err += pc.z() <= 1e-3 ? 1e4 : (mv.corners_undistorted[static_cast<size_t>(c)] - cam.Project(pc)).squaredNorm();
-          }
-        }
-        cands.emplace_back(std::sqrt(err / (4.0 * static_cast<double>(mm->observations.size()))), T_w_m);
-      }
+      views.emplace_back(kf.T_c_w, &kf.features.markers[static_cast<size_t>(o.index)]);
     }
-    std::sort(cands.begin(), cands.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    const auto& [best_err, best_T] = cands.front();
-    double other = 1e9;
-    for (const auto& [e, T] : cands) {
-      if (RotationAngle(T.linear().transpose() * best_T.linear()) > 20.0 * M_PI / 180.0) {
-        other = e;
-        break;
-      }
-    }
+    const auto [best_err, other, best_T] = BestMarkerCandidate(views, mm->size);
     if (best_err >= 3.0) return;
     // where keypoints cannot carry the track (SlamOptions::ambiguous_marker_max_points)
     const bool starved = static_cast<int>(mm->observations.size()) >= opt.ambiguous_marker_views &&
@@ -1430,6 +1518,7 @@ struct System::Impl {
     local_points.clear();
     point_tag.clear();
     init_ref.reset();
+    marker_init_ref.reset();
     first_marker_stamp.reset();
     first_candidate_stamp.reset();
     metric = true;

@@ -50,6 +50,10 @@ struct SlamOptions {
   double init_fallback_marker_side_px = 30.0;
   double init_max_wait_s = std::numeric_limits<double>::infinity();
   int reset_max_keyframes = 3;       // lost with a map this small: start over
+  // Without an unambiguous marker, start from two views of two or more ambiguous ones
+  // (System::Impl::InitialiseFromMarkerViews) whose corners they explain to this error.
+  bool marker_views_init = true;
+  double marker_views_max_error_px = 1.5;
   bool two_view_init = true;          // without an unambiguous marker, start from two views ...
   double two_view_delay_s = 3.0;      // ... once this long has passed without one
   int two_view_max_gap_frames = 30;   // the two views at most this many frames apart

@@ -344,11 +344,8 @@ TEST_F(SlamRun, TracksInMetricScaleAndIsRepeatable) {
 
 // Eight markers on a blank wall (hardly a keypoint in view), the camera strafing along
 // it 2.3 m away and facing it, so that each marker is seen nearly head-on and its IPPE
-// pose stays ambiguous. Only the markers can carry the track: with the ambiguous ones
-// taken on their better solution where keypoints are missing (ambiguous_marker_max_points,
-// off by default), it goes on from marker to marker; without, it is lost once the
-// first marker leaves the view (noise seed 3).
-TEST_F(SlamRun, MarkersCarryTheTrackAlongABlankWall) {
+// pose stays ambiguous (noise seed 3, 15 frames/s); returns the sequence folder.
+std::string BlankMarkerWall() {
   const char* const text = R"(name: blank_marker_wall
 materials:
   - {name: blank, family: plaster, color: [0.70, 0.70, 0.67], contrast: 0.3, seed: 7}
@@ -381,13 +378,24 @@ trajectory:
   ro.seed = 3;
   ro.quiet = true;
   synth::RenderSequence(synth::ParseScene(text, "blank_marker_wall"), text, ro);
-  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  return ro.out_dir;
+}
+
+// BlankMarkerWall's scene. Only the markers can carry the track. Started late (an
+// unambiguous marker at 1.8 s: without marker_views_init) it is lost once the first
+// marker leaves the view; with the ambiguous markers taken on their better solution where
+// keypoints are missing (ambiguous_marker_max_points, off by default) it goes on from
+// marker to marker.
+TEST_F(SlamRun, MarkersCarryTheTrackAlongABlankWall) {
+  const std::string seq = BlankMarkerWall();
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
   auto run = [&](const std::string& name, int max_points) {
     RunOptions o;
     o.out_dir = tmp_->File(name);
     o.quiet = true;
+    o.slam.marker_views_init = false;
     o.slam.ambiguous_marker_max_points = max_points;
-    auto source = OpenSequenceFolder(ro.out_dir);
+    auto source = OpenSequenceFolder(seq);
     return RunSlam(source.get(), o);
   };
   const RunSummary off = run("blank_off", 0);
@@ -400,6 +408,43 @@ trajectory:
   const eval::AteResult se3 = eval::ComputeAte(gt, est, eval::AteOptions());
   RecordProperty("ate_se3_rmse", std::to_string(se3.stats.rmse));
   EXPECT_LE(se3.stats.rmse, 0.04 * gt.PathLength());
+}
+
+// On the same wall no marker is unambiguous in one view until 1.8 s, and there are no
+// keypoints for two views of them. With marker_views_init (the default) the map starts
+// from the first two views of the ambiguous markers whose motion they agree on, in
+// metric scale, and the track holds along the wall from the first frames on, the
+// ambiguous markers resolved by the keyframes' spreading views.
+TEST_F(SlamRun, StartsFromTwoViewsOfAmbiguousMarkers) {
+  const std::string seq = BlankMarkerWall();
+  const Trajectory gt = ReadTrajectory(seq + "/groundtruth.txt");
+  auto run = [&](const std::string& name, bool marker_views) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.marker_views_init = marker_views;
+    auto source = OpenSequenceFolder(seq);
+    const RunSummary s = RunSlam(source.get(), o);
+    const Trajectory kfs = ReadTrajectory(o.out_dir + "/keyframes.txt");
+    return std::make_pair(s, kfs.empty() ? 1e9 : kfs.stamps.front() - gt.stamps.front());
+  };
+  const auto [off, off_start_s] = run("views_off", false);
+  const auto [on, on_start_s] = run("views_on", true);
+  RecordProperty("first_keyframe_off_s", std::to_string(off_start_s));
+  RecordProperty("first_keyframe_on_s", std::to_string(on_start_s));
+  RecordProperty("tracked_on", std::to_string(on.TrackedRatio()));
+  EXPECT_GT(off_start_s, 1.5);
+  EXPECT_LT(on_start_s, 0.5);
+  EXPECT_GE(on.TrackedRatio(), 0.95);
+  const Trajectory est = ReadTrajectory(tmp_->File("views_on") + "/trajectory.txt");
+  eval::AteOptions ao;
+  const eval::AteResult se3 = eval::ComputeAte(gt, est, ao);
+  ao.alignment = eval::AlignmentMode::kSim3;
+  const eval::AteResult sim3 = eval::ComputeAte(gt, est, ao);
+  RecordProperty("ate_se3_rmse", std::to_string(se3.stats.rmse));
+  RecordProperty("sim3_scale", std::to_string(sim3.alignment.scale));
+  EXPECT_LE(se3.stats.rmse, 0.04 * gt.PathLength());
+  EXPECT_NEAR(sim3.alignment.scale, 1.0, 0.1);  // metric from the markers
 }
 
 // The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds; at the

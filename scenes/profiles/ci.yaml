@@ -36,12 +36,13 @@ scenes:
   # the turn before its loss, 14.5 s), seq04 0.20-1.24 / 0.44-1.09 (0.05 at the turn into
   # the door, 15 s), seq05 0.96-1.06 / 0.97-1.06, seq06 1.03-1.32 / 1.04-1.32 (a map
   # 15 % too large).
-  # 0.138 m 91.9 % | semantic 0.132 m (-4 %, 100 %), walls 2.4 deg / 5.7 cm
+  # 0.141 m 99.7 % | semantic 0.116 m (-18 %, 99.7 %), walls 0.8 deg / 4.8 cm (started from
+  # two views of its ambiguous markers; 0.138 m 91.9 % and 0.132 m before)
   - name: marker_wall_small
     fps: 15
     gates:
-      baseline: {ate_rmse_m: 0.25, tracked_min: 0.85, scale_p5_min: 0.70, scale_p95_max: 1.25}
-      semantic: {ate_rmse_m: 0.22, tracked_min: 0.85, vs_baseline: 0.05, wall_angle_median_deg: 3.0,
+      baseline: {ate_rmse_m: 0.25, tracked_min: 0.95, scale_p5_min: 0.70, scale_p95_max: 1.25}
+      semantic: {ate_rmse_m: 0.22, tracked_min: 0.95, vs_baseline: 0.05, wall_angle_median_deg: 3.0,
                  wall_offset_median_m: 0.08, scale_p5_min: 0.70, scale_p95_max: 1.25}
   # 0.076 m 95.0 % | semantic 0.079 m (+4 %), 3 walls 3.1 deg / 2.9 cm, the corridor's
   # centre 4.6 cm | walls only 0.064 m (-16 %) | the paper's factors only 0.064 m (-16 %) |
