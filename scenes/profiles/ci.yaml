@@ -24,7 +24,7 @@ default_variants: [baseline, semantic]
 # factor's sigma at 1 deg, +4 % here at 3 deg; seq01 -6 %, +62 %, -39 %), so the bounds
 # below are regression bounds on this commit's figures, not the accuracy targets.
 overall_gates:
-  # the summed RMSEs of the eight scenes over their common frames: -3.6 % here
+  # the summed RMSEs of the eight scenes over their common frames: -4.5 % here
   semantic: {vs_baseline: 0.05}
 scenes:
   # Figures at the commit that set these bounds (SE(3) ATE RMSE, tracked share, semantic
