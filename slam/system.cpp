@@ -912,9 +912,14 @@ struct System::Impl {
   // side_px is kept, and a later one that sees two of them again gives the camera's
   // metric motion between the two: of the motions each marker's four pairings of IPPE
   // solutions imply, the one under which the markers explain both views best. It is
-  // taken when that holds to marker_views_max_error_px and at least one marker's pose
-  // is resolved by the two views (TryInitMarker's rule: its better candidate explains
-  // both at under half the error of the other); both views become keyframes.
+  // taken when that holds to marker_views_max_error_px, every other candidate that
+  // differs from it by 2 cm or 1 deg explains them at least twice as badly, and at least
+  // one marker's pose is resolved by the two views (TryInitMarker's rule: its better
+  // candidate explains both at under half the error of the other); both views become
+  // keyframes. Markers seen nearly head-on leave the motion loose (a small orbit about
+  // the wall moves their corners by a tenth of a pixel: 19 cm / 4 deg where the camera
+  // moved 2 cm on the blank marker wall of the tests); the keyframes that follow and the
+  // bundle adjustment take that up.
   bool InitialiseFromMarkerViews(const FrameFeatures& f, int index, double stamp, FrameResult* r) {
     std::vector<size_t> big;
     for (size_t j = 0; j < f.markers.size(); ++j) {
