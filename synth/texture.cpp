@@ -117,18 +117,6 @@ Texture::Texture(const cv::Mat& base, bool wrap) : wrap_(wrap) {
 
 namespace {
 
-inline int FloorToInt(float x) {
-  const int i = static_cast<int>(x);
-  return x < static_cast<float>(i) ? i - 1 : i;
-}
-
-// floor(log2(x)) for x >= 1, from the float's exponent bits (no libm call).
-inline int FloorLog2(float x) {
-  uint32_t bits = 0;
-  std::memcpy(&bits, &x, sizeof(bits));
-  return static_cast<int>((bits >> 23) & 0xff) - 127;
-}
-
 // Wood panelling ("panelling"): horizontal boards (kBoardRows a tile, 15 cm for a 1.5 m
 // tile) in lengths of a third to a whole tile with staggered butt joints, each board its
 // own shade and grain phase, dark seams between them and a few knots. The grain alone
@@ -206,39 +194,6 @@ cv::Mat Speckle(cv::RNG& rng, int size, const Eigen::Vector3d& color, float k) {
 }
 
 }  // namespace
-
-Eigen::Vector3f Texture::Sample(float u, float v, float texels_per_sample) const {
-  const int level = texels_per_sample > 1.0f ? std::min(FloorLog2(texels_per_sample), static_cast<int>(view_.size()) - 1) : 0;
-  const Level& L = view_[level];
-  const float x = u * L.w - 0.5f, y = v * L.h - 0.5f;
-  int x0 = FloorToInt(x), y0 = FloorToInt(y);
-  const float fx = x - x0, fy = y - y0;
-  int x1, y1;
-  if (wrap_) {  // power-of-two sizes: wrap with a mask (also for negative coordinates)
-    x0 &= L.w - 1;
-    y0 &= L.h - 1;
-    x1 = (x0 + 1) & (L.w - 1);
-    y1 = (y0 + 1) & (L.h - 1);
-  } else {
-    x1 = std::clamp(x0 + 1, 0, L.w - 1);
-    y1 = std::clamp(y0 + 1, 0, L.h - 1);
-    x0 = std::clamp(x0, 0, L.w - 1);
-    y0 = std::clamp(y0, 0, L.h - 1);
-  }
-  const float* r0 = L.data + static_cast<size_t>(y0) * L.w * 3;
-  const float* r1 = L.data + static_cast<size_t>(y1) * L.w * 3;
-  // The three channels at once (the fourth lane, the next texel's red or the level's
-  // padding, is dropped): the same subtract, multiply and add per channel as scalar
-  // code, so the same bits.
-  const __m128 vfx = _mm_set1_ps(fx), vfy = _mm_set1_ps(fy);
-  const __m128 a = _mm_loadu_ps(r0 + x0 * 3), b = _mm_loadu_ps(r0 + x1 * 3);
-  const __m128 c = _mm_loadu_ps(r1 + x0 * 3), d = _mm_loadu_ps(r1 + x1 * 3);
-  const __m128 top = _mm_add_ps(a, _mm_mul_ps(vfx, _mm_sub_ps(b, a)));
-  const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(vfx, _mm_sub_ps(d, c)));
-  alignas(16) float out[4];
-  _mm_store_ps(out, _mm_add_ps(top, _mm_mul_ps(vfy, _mm_sub_ps(bottom, top))));
-  return {out[0], out[1], out[2]};
-}
 
 Texture MakeMaterialTexture(const Material& m, int size) {
   cv::RNG rng(0x9e3779b9u ^ m.seed);
