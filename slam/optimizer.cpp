@@ -2,6 +2,8 @@
 
 #include <ceres/sphere_manifold.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -10,6 +12,28 @@
 #include "slam/walls.h"
 
 namespace mhslam::slam {
+
+namespace {
+
+// PoseOptimizationOptions::floor_prior: the prior's residual is the pose's deviation from
+// it, Log(T T_prior^-1), which the update Exp(delta) T moves by delta (to first order).
+void AddInformationFloor(const PoseOptimizationOptions& o, const Pose3& T, Eigen::Matrix<double, 6, 6>* H,
+                         Vector6d* g) {
+  Vector6d s;
+  s << o.floor_depth_m, o.floor_depth_m, o.floor_depth_m, 1.0, 1.0, 1.0;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(s.asDiagonal() * *H * s.asDiagonal());
+  Eigen::Matrix<double, 6, 6> W = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 6; ++i) {
+    const double lack = o.information_floor - es.eigenvalues()(i);
+    if (lack > 0.0) W += lack * es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose();
+  }
+  if (W.isZero(0.0)) return;
+  W = s.cwiseInverse().asDiagonal() * W * s.cwiseInverse().asDiagonal();
+  *H += W;
+  *g += W * LogSE3(T * o.floor_prior->inverse());
+}
+
+}  // namespace
 
 int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observations, Pose3* T_c_w,
                  const PoseOptimizationOptions& options) {
@@ -51,6 +75,7 @@ int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observa
         H.topLeftCorner<3, 3>().noalias() += w * Rt.transpose() * Rt;
         g.head<3>().noalias() += w * Rt.transpose() * r;
       }
+      if (options.floor_prior && options.information_floor > 0.0) AddInformationFloor(options, *T_c_w, &H, &g);
       const Vector6d delta = H.ldlt().solve(-g);
       if (!delta.allFinite()) return 0;
       *T_c_w = ExpSE3(delta) * *T_c_w;

@@ -28,6 +28,15 @@ struct PoseOptimizationOptions {
   // step for a turn).
   std::optional<Eigen::Vector3d> centre_prior;
   double centre_prior_sigma_m = 0.01;
+  // A floor under the pose's information, filled in from a prior pose: in each direction
+  // where the Hessian of the reprojection errors (translation scaled by floor_depth_m, so
+  // that both parts are angles) has an eigenvalue below information_floor (1/rad^2), the
+  // prior adds the lack, in that direction only. Points crowded into a sliver of the
+  // image tell a turn from a sideways step by little; the prior (the motion model's
+  // prediction) then holds that direction and leaves the others to the points.
+  std::optional<Pose3> floor_prior;
+  double information_floor = 0.0;
+  double floor_depth_m = 1.0;
 };
 
 // Refines T_c_w; returns the number of inliers.

@@ -104,6 +104,9 @@ void SlamOptions::Check() const {
   if (!(new_point_min_depth_ratio >= 0.0 && new_point_min_depth_ratio < 1.0)) {
     throw InputError("new_point_min_depth_ratio must be in [0, 1)");
   }
+  if (!(pose_floor_accel >= 0.0)) {
+    throw InputError("slam option pose_floor_accel must be >= 0 (0: off), got " + std::to_string(pose_floor_accel));
+  }
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }
@@ -180,6 +183,7 @@ struct System::Impl {
     ba_options.room_sigma_structure_deg = o.room_layer.sigma_structure_deg;
   }
   LocalBaOptions ba_options;  // opt.ba with the semantic layer's walls on or off
+  std::optional<std::pair<Pose3, double>> floor_prior;  // TrackFrameWith -> Refine (SlamOptions::pose_floor_accel)
 
   // ------------------------------------------------------------------ helpers
   int NextTag() { return ++tag; }
@@ -474,7 +478,16 @@ struct System::Impl {
     double point_weight = 0.0;
     for (const auto& o : obs) point_weight += o.inv_sigma2;
     MarkerObservations(f, &obs, point_weight);
-    OptimizePose(cam, &obs, T);
+    PoseOptimizationOptions po;
+    if (floor_prior && n_points > 0) {
+      std::vector<double> z;
+      for (size_t k = 0; k < n_points; ++k) z.push_back((*T * obs[k].X_w).z());
+      po.floor_prior = floor_prior->first;
+      po.floor_depth_m = std::max(1e-6, Median(z));
+      const double sigma = 0.5 * opt.pose_floor_accel * floor_prior->second * floor_prior->second;
+      po.information_floor = 1.0 / (sigma * sigma);
+    }
+    OptimizePose(cam, &obs, T, po);
     int inliers = 0;
     for (size_t k = 0; k < n_points; ++k) {
       if (obs[k].outlier) {
@@ -781,6 +794,12 @@ struct System::Impl {
   bool TrackFrameWith(const FrameFeatures& f, const FeatureGrid& grid, bool continuous, double stamp, Pose3* T_out,
                       std::vector<int>* matches, FrameResult* r, bool hold_old_markers) {
     const Pose3 pred = velocity ? *velocity * last_T_c_w : last_T_c_w;
+    // SlamOptions::pose_floor_accel: the prediction and the frame interval it spans
+    floor_prior.reset();
+    const double interval = stamp - last_tracked_stamp;
+    if (opt.pose_floor_accel > 0.0 && velocity && continuous && !backtracking && interval > 0.0) {
+      floor_prior.emplace(pred, interval);
+    }
     if (hold_old_markers) {
       HoldOldMarkers(f, pred, continuous);
     } else {

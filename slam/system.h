@@ -66,6 +66,21 @@ struct SlamOptions {
   double max_keyframe_gap_s = 1.0; // ... or when this long has passed since the last one
   double bootstrap_baseline = 0.1; // metres: keyframe spacing while the map has no points yet
   int min_inliers = 20;            // point inliers needed to call a frame tracked without markers
+  // Tracking on points crowded into a sliver of the image cannot tell a turn from a
+  // sideways step: in a turn the map lags the view (what comes in at the leading edge is
+  // seen by one keyframe only), the matched points bunch up at the trailing edge (a 60 px
+  // sliver of 640 in a rendered room turning at 37 deg/s), the pose slides along that
+  // direction (0.5 deg a frame too much turn, the step the wrong way), the next keyframe is
+  // placed on the slid pose and the points triangulated from it come out at half the map's
+  // scale, keyframe after keyframe. With pose_floor_accel > 0 the motion model's
+  // prediction holds the directions the points leave free: where the pose's information
+  // (translation as an angle at the points' median depth) is below that of an angle of
+  // 0.5 a dt^2 (a = pose_floor_accel rad/s^2, dt the frame interval), the prediction adds
+  // the lack, in those directions only (the remedy for degenerate directions of Zhang,
+  // Kaess and Singh, ICRA 2016, with a prior where they project the update). Off by
+  // default (README: at 30 frames/s a turning room kept its scale, the ci forms at 15
+  // frames/s lost).
+  double pose_floor_accel = 0.0;
   int match_threshold = 75;        // Hamming distance of a projection match
   int triangulation_threshold = 55;
   int triangulation_neighbours = 10;

@@ -289,6 +289,109 @@ TEST(OptimizePose, ACentrePriorHoldsTheStepThatGuessedDepthsLeaveFree) {
   EXPECT_GT(free_step, 4.0 * held_step);  // 6.6 cm against 5 mm when this was written
 }
 
+// SlamOptions::pose_floor_accel's case, from a rendered room turning at 37 deg/s: the
+// matched points crowd a sliver at the trailing edge of the image (x 544-605 px of 640),
+// where a turn and a sideways step look alike, and they carry a young map's depth errors
+// (here 5 +- 2 % too far along the rays of the keyframe 0.3 m back that triangulated
+// them). On the points alone the pose slides along that direction; with the information
+// floor at the motion model's prediction (itself 0.2 deg and 5 mm off) it holds.
+TEST(OptimizePose, AnInformationFloorHoldsWhatASliverOfPointsLeavesFree) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  Pose3 truth = Pose3::Identity();  // a turn of 1.3 deg and a step of 1 cm aside, 1.2 cm ahead
+  truth.linear() = Eigen::AngleAxisd(-1.3 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d centre(-0.01, 0.0, 0.012);
+  truth.translation() = -truth.linear() * centre;
+  const Eigen::Vector3d kf_centre(0.3, 0.0, -0.1);  // the keyframe that triangulated the points
+  const Pose3 prediction = ExpSE3((Vector6d() << 0.003, -0.002, 0.003, 0.0, 0.0035, 0.0).finished()) * truth;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.7), depth_error(0.05, 0.02);
+  std::vector<PoseObservation> obs;
+  std::vector<double> depths;
+  for (int i = 0; i < 70; ++i) {
+    const Eigen::Vector2d px(544.0 + 61.0 * u(rng), 40.0 + 400.0 * u(rng));
+    const double depth = 2.0 + 0.6 * u(rng);
+    const Eigen::Vector3d X_c = depth * Eigen::Vector3d((px.x() - calib.cx) / calib.fx, (px.y() - calib.cy) / calib.fy, 1.0);
+    const Eigen::Vector3d X_w = truth.inverse() * X_c;
+    PoseObservation o;
+    o.X_w = kf_centre + (X_w - kf_centre) * (1.0 + depth_error(rng));
+    o.uv = px + Eigen::Vector2d(noise(rng), noise(rng));
+    obs.push_back(o);
+    depths.push_back(depth);
+  }
+  auto solve = [&](bool floor) {
+    std::vector<PoseObservation> o = obs;
+    Pose3 T = prediction;
+    PoseOptimizationOptions po;
+    if (floor) {  // pose_floor_accel 0.67 rad/s^2 at 30 frames/s
+      const double sigma = 0.5 * 0.67 / (30.0 * 30.0);
+      po.floor_prior = prediction;
+      po.information_floor = 1.0 / (sigma * sigma);
+      std::nth_element(depths.begin(), depths.begin() + 35, depths.end());
+      po.floor_depth_m = depths[35];
+    }
+    OptimizePose(cam, &o, &T, po);
+    return T;
+  };
+  const Pose3 free = solve(false), held = solve(true);
+  auto turn_error_deg = [&](const Pose3& T) { return RotationAngle(T.linear() * truth.linear().transpose()) * 180.0 / M_PI; };
+  auto centre_error_m = [&](const Pose3& T) { return (T.inverse().translation() - centre).norm(); };
+  RecordProperty("turn_error_free_deg", std::to_string(turn_error_deg(free)));
+  RecordProperty("turn_error_held_deg", std::to_string(turn_error_deg(held)));
+  RecordProperty("centre_error_free_m", std::to_string(centre_error_m(free)));
+  RecordProperty("centre_error_held_m", std::to_string(centre_error_m(held)));
+  // when written: 0.81 deg / 19.9 mm on the points alone, 0.29 deg / 6.2 mm held (the
+  // prediction's own error is 0.2 deg / 5 mm)
+  EXPECT_LT(turn_error_deg(held), 0.4);
+  EXPECT_LT(centre_error_m(held), 0.01);
+  EXPECT_GT(turn_error_deg(free), 2.0 * turn_error_deg(held));
+  EXPECT_GT(centre_error_m(free), 2.0 * centre_error_m(held));
+}
+
+// The floor only fills what the points lack: a room's worth of points over the whole
+// image (1.5-5 m deep) carry more information in every direction than the floor asks at
+// 15 frames/s (at 30 frames/s, the test above, their weakest direction is about at the
+// floor), and the pose is the same to the bit with the floor or without.
+TEST(OptimizePose, AnInformationFloorLeavesAWellSeenPoseAlone) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  const Pose3 truth = SomePose(0.05, 0.1, -0.1);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.7);
+  std::vector<PoseObservation> obs;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d px(640.0 * u(rng), 480.0 * u(rng));
+    const double depth = 1.5 + 3.5 * u(rng);
+    const Eigen::Vector3d X_c = depth * Eigen::Vector3d((px.x() - calib.cx) / calib.fx, (px.y() - calib.cy) / calib.fy, 1.0);
+    PoseObservation o;
+    o.X_w = truth.inverse() * X_c;
+    o.uv = px + Eigen::Vector2d(noise(rng), noise(rng));
+    obs.push_back(o);
+  }
+  const Pose3 start = ExpSE3((Vector6d() << 0.01, -0.01, 0.02, 0.004, -0.003, 0.002).finished()) * truth;
+  auto solve = [&](bool floor) {
+    std::vector<PoseObservation> o = obs;
+    Pose3 T = start;
+    PoseOptimizationOptions po;
+    if (floor) {
+      const double sigma = 0.5 * 0.67 / (15.0 * 15.0);
+      po.floor_prior = start;
+      po.information_floor = 1.0 / (sigma * sigma);
+      po.floor_depth_m = 3.2;
+    }
+    OptimizePose(cam, &o, &T, po);
+    return T;
+  };
+  const Pose3 free = solve(false), held = solve(true);
+  EXPECT_TRUE(free.matrix() == held.matrix());
+  EXPECT_LT((free.translation() - truth.translation()).norm(), 0.01);
+  SlamOptions bad;
+  bad.pose_floor_accel = -1.0;  // 0 is off
+  EXPECT_THROW(bad.Check(), mhslam::InputError);
+}
+
 // The whole run on the rendered marker wall (frontal and oblique markers at 1-2 m).
 class SlamRun : public ::testing::Test {
  protected:
