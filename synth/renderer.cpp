@@ -1,6 +1,7 @@
 #include "synth/renderer.h"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 #include <pmmintrin.h>
 #include <xmmintrin.h>
 
@@ -58,6 +59,12 @@ struct ShadingLights {
 struct PoseSample {
   Eigen::Matrix3f R;  // R_w_c
   Eigen::Vector3f p;  // p_w_c
+};
+
+// One image row's samples, k = x * spp + s, as the ray generation reads them.
+struct RowSamples {
+  std::vector<float> pixel_x, cell_x, cell_y, sample;  // the same every row: x - 0.5, the stratum, s
+  std::vector<float> jitter_x, jitter_y, jitter_t;     // the row's uniforms in [0, 1)
 };
 
 }  // namespace
@@ -341,11 +348,6 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
     const Pose3 T = motion.T_w_c(ti);
     poses[i] = {T.linear().cast<float>(), T.translation().cast<float>()};
   }
-  auto pose_at = [&](double ts) -> const PoseSample& {
-    if (n_poses == 1) return poses[0];
-    const double f = std::clamp((ts - t_begin) / (t_end - t_begin), 0.0, 1.0) * (n_poses - 1);
-    return poses[static_cast<int>(f + 0.5)];
-  };
 
   const float pixel_angle = 1.0f / static_cast<float>(std::sqrt(k.fx * k.fy) * grid);
   cv::Mat out(H, W, sensor.grey ? CV_8UC1 : CV_8UC3);
@@ -379,6 +381,75 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   const uint64_t jitter_base = Mix(Mix(scene.render.seed ^ 0x7a11e5ULL) ^ frame_index);
   const uint64_t noise_base = Mix(Mix(scene.render.seed ^ 0x5e5503ULL) ^ frame_index);
   const float inv_grid = 1.0f / static_cast<float>(grid);
+  // Four samples of row y, k .. k + 3, into lanes l0 .. l0 + 3 of packet P, by the
+  // operations (in the order) of the scalar
+  //   px = (x - 0.5f) + (sx + jx) / grid;  py = (y - 0.5f) + (sy + jy) / grid
+  //   ts = t + (py - (H - 1) / 2) line_s + ((s + jt) / spp - 0.5) exposure      (double)
+  //   R, p = poses[int(clamp((ts - t_begin) / (t_end - t_begin), 0, 1) (n_poses - 1) + 0.5)]
+  //   d = R (nx, ny, 1), d /= |d|   (sums of three as Eigen's: a0 + (a1 + a2))
+  // so each ray is the scalar code's to the bit; a sample takes the pose nearest its time.
+  const double half_rows = 0.5 * (H - 1);
+  auto generate = [&](int y, const RowSamples& row, size_t i0, RTCRayHit16* P, int l0) {
+    const __m128 g = _mm_set1_ps(inv_grid);
+    const __m128 px = _mm_add_ps(_mm_loadu_ps(&row.pixel_x[i0]),
+                                 _mm_mul_ps(_mm_add_ps(_mm_loadu_ps(&row.cell_x[i0]), _mm_loadu_ps(&row.jitter_x[i0])), g));
+    const __m128 py = _mm_add_ps(_mm_set1_ps(static_cast<float>(y) - 0.5f),
+                                 _mm_mul_ps(_mm_add_ps(_mm_loadu_ps(&row.cell_y[i0]), _mm_loadu_ps(&row.jitter_y[i0])), g));
+    alignas(16) int index[4] = {0, 0, 0, 0};
+    if (n_poses > 1) {
+      const __m128 in_exposure =
+          _mm_div_ps(_mm_add_ps(_mm_loadu_ps(&row.sample[i0]), _mm_loadu_ps(&row.jitter_t[i0])), _mm_set1_ps(static_cast<float>(spp)));
+      for (int half = 0; half < 2; ++half) {  // two lanes a time in double
+        const __m128d pyd = _mm_cvtps_pd(half == 0 ? py : _mm_movehl_ps(py, py));
+        __m128d ts = _mm_add_pd(_mm_set1_pd(t), _mm_mul_pd(_mm_sub_pd(pyd, _mm_set1_pd(half_rows)), _mm_set1_pd(line_s)));
+        if (exposure > 0) {
+          const __m128d e = _mm_cvtps_pd(half == 0 ? in_exposure : _mm_movehl_ps(in_exposure, in_exposure));
+          ts = _mm_add_pd(ts, _mm_mul_pd(_mm_sub_pd(e, _mm_set1_pd(0.5)), _mm_set1_pd(exposure)));
+        }
+        __m128d f = _mm_div_pd(_mm_sub_pd(ts, _mm_set1_pd(t_begin)), _mm_set1_pd(t_end - t_begin));
+        f = _mm_min_pd(_mm_max_pd(f, _mm_setzero_pd()), _mm_set1_pd(1.0));
+        const __m128i i = _mm_cvttpd_epi32(_mm_add_pd(_mm_mul_pd(f, _mm_set1_pd(n_poses - 1)), _mm_set1_pd(0.5)));
+        index[2 * half] = _mm_cvtsi128_si32(i);
+        index[2 * half + 1] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1));
+      }
+    }
+    __m128 nx, ny;
+    if (im.undistort_grid.empty()) {
+      nx = _mm_mul_ps(_mm_sub_ps(px, _mm_set1_ps(im.cx)), _mm_set1_ps(im.inv_fx));
+      ny = _mm_mul_ps(_mm_sub_ps(py, _mm_set1_ps(im.cy)), _mm_set1_ps(im.inv_fy));
+    } else {
+      alignas(16) float xs[4], ys[4], nxs[4], nys[4];
+      _mm_store_ps(xs, px);
+      _mm_store_ps(ys, py);
+      for (int l = 0; l < 4; ++l) {
+        const Eigen::Vector2f n = im.Normalised(xs[l], ys[l]);
+        nxs[l] = n.x();
+        nys[l] = n.y();
+      }
+      nx = _mm_load_ps(nxs);
+      ny = _mm_load_ps(nys);
+    }
+    const PoseSample &q0 = poses[index[0]], &q1 = poses[index[1]], &q2 = poses[index[2]], &q3 = poses[index[3]];
+    __m128 d[3];
+    for (int r = 0; r < 3; ++r) {
+      const __m128 a0 = _mm_setr_ps(q0.R(r, 0), q1.R(r, 0), q2.R(r, 0), q3.R(r, 0));
+      const __m128 a1 = _mm_setr_ps(q0.R(r, 1), q1.R(r, 1), q2.R(r, 1), q3.R(r, 1));
+      const __m128 a2 = _mm_setr_ps(q0.R(r, 2), q1.R(r, 2), q2.R(r, 2), q3.R(r, 2));
+      d[r] = _mm_add_ps(_mm_mul_ps(a0, nx), _mm_add_ps(_mm_mul_ps(a1, ny), a2));
+    }
+    const __m128 norm2 = _mm_add_ps(_mm_mul_ps(d[0], d[0]), _mm_add_ps(_mm_mul_ps(d[1], d[1]), _mm_mul_ps(d[2], d[2])));
+    const __m128 inv_norm = _mm_div_ps(_mm_set1_ps(1.0f), _mm_sqrt_ps(norm2));
+    _mm_storeu_ps(&P->ray.dir_x[l0], _mm_mul_ps(d[0], inv_norm));
+    _mm_storeu_ps(&P->ray.dir_y[l0], _mm_mul_ps(d[1], inv_norm));
+    _mm_storeu_ps(&P->ray.dir_z[l0], _mm_mul_ps(d[2], inv_norm));
+    _mm_storeu_ps(&P->ray.org_x[l0], _mm_setr_ps(q0.p.x(), q1.p.x(), q2.p.x(), q3.p.x()));
+    _mm_storeu_ps(&P->ray.org_y[l0], _mm_setr_ps(q0.p.y(), q1.p.y(), q2.p.y(), q3.p.y()));
+    _mm_storeu_ps(&P->ray.org_z[l0], _mm_setr_ps(q0.p.z(), q1.p.z(), q2.p.z(), q3.p.z()));
+    _mm_storeu_ps(&P->ray.tfar[l0], _mm_set1_ps(1e4f));  // Embree writes the hit's distance here, and the hit
+    const __m128i invalid = _mm_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&P->hit.geomID[l0]), invalid);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&P->hit.instID[0][l0]), invalid);
+  };
   auto work = [&](int tid) {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
@@ -397,11 +468,22 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
         P.ray.flags[l] = 0;
       }
     }
-    // a sample's cell in the pixel's grid x grid strata
-    std::vector<int> stratum_x(static_cast<size_t>(spp)), stratum_y(static_cast<size_t>(spp));
-    for (int s = 0; s < spp; ++s) {
-      stratum_x[static_cast<size_t>(s)] = s % grid;
-      stratum_y[static_cast<size_t>(s)] = s / grid;
+    // Per flattened sample k = x * spp + s of a row, padded to a multiple of four (the
+    // padding lanes are traced by no one): what does not change from row to row, and
+    // the row's jitter.
+    const size_t n_lanes = (n_samples + 3) / 4 * 4;
+    RowSamples row;
+    for (std::vector<float>* v : {&row.pixel_x, &row.cell_x, &row.cell_y, &row.sample, &row.jitter_x, &row.jitter_y,
+                                  &row.jitter_t}) {
+      v->assign(n_lanes, 0.0f);
+    }
+    for (size_t i = 0; i < n_lanes; ++i) {
+      const size_t sample = std::min(i, n_samples - 1);
+      const int x = static_cast<int>(sample / spp), s = static_cast<int>(sample % spp);
+      row.pixel_x[i] = x - 0.5f;
+      row.cell_x[i] = static_cast<float>(s % grid);
+      row.cell_y[i] = static_cast<float>(s / grid);
+      row.sample[i] = static_cast<float>(s);
     }
     std::vector<Eigen::Vector3f> radiance(W);
     std::vector<float> vignette(W, 1.0f);
@@ -415,30 +497,13 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
           // one hash a sample: three 21-bit uniforms (x, y jitter and time)
           const uint64_t h = pixel_hash = Mix(pixel_hash);
           constexpr float k21 = 1.0f / 2097152.0f;
-          const float jx = static_cast<float>(h & 0x1fffff) * k21, jy = static_cast<float>((h >> 21) & 0x1fffff) * k21;
-          const float jt = static_cast<float>((h >> 42) & 0x1fffff) * k21;
-          const int sx = stratum_x[static_cast<size_t>(s)], sy = stratum_y[static_cast<size_t>(s)];
-          const float px = x - 0.5f + (sx + jx) * inv_grid;
-          const float py = y - 0.5f + (sy + jy) * inv_grid;
-          const double ts = t + (py - 0.5 * (H - 1)) * line_s + (exposure > 0 ? ((s + jt) / spp - 0.5) * exposure : 0.0);
-          const PoseSample& pose = pose_at(ts);
-          const Eigen::Vector2f n = im.Normalised(px, py);
-          const Eigen::Vector3f d_raw = pose.R * Eigen::Vector3f(n.x(), n.y(), 1.0f);
-          const Eigen::Vector3f d = d_raw * (1.0f / std::sqrt(d_raw.squaredNorm()));
-          const size_t idx = static_cast<size_t>(x) * spp + s;
-          RTCRayHit16& P = packets[idx / 16];
-          const int l = static_cast<int>(idx % 16);
-          P.ray.org_x[l] = pose.p.x();
-          P.ray.org_y[l] = pose.p.y();
-          P.ray.org_z[l] = pose.p.z();
-          P.ray.dir_x[l] = d.x();
-          P.ray.dir_y[l] = d.y();
-          P.ray.dir_z[l] = d.z();
-          P.ray.tfar[l] = 1e4f;  // Embree writes the hit's distance here, and the hit
-          P.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-          P.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+          const size_t i = static_cast<size_t>(x) * spp + s;
+          row.jitter_x[i] = static_cast<float>(h & 0x1fffff) * k21;
+          row.jitter_y[i] = static_cast<float>((h >> 21) & 0x1fffff) * k21;
+          row.jitter_t[i] = static_cast<float>((h >> 42) & 0x1fffff) * k21;
         }
       }
+      for (size_t i = 0; i < n_lanes; i += 4) generate(y, row, i, &packets[i / 16], static_cast<int>(i % 16));
       for (size_t p = 0; p < packets.size(); ++p) {
         const size_t lanes = std::min<size_t>(16, n_samples - 16 * p);
         for (int l = 0; l < 16; ++l) valid[l] = static_cast<size_t>(l) < lanes ? -1 : 0;
