@@ -137,6 +137,33 @@ Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, const Associ
   return Sim3();
 }
 
+Sim3 PoseAlignment(const Trajectory& ref, const Trajectory& est, const Association& association,
+                   double orientation_weight_m2) {
+  const size_t n = association.size();
+  if (n < 1) throw InputError("pose alignment needs at least 1 associated pose pair, found 0");
+  Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_ref = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < n; ++k) {
+    mean_est += est.positions[association.est_indices[k]];
+    mean_ref += ref.positions[association.ref_indices[k]];
+  }
+  mean_est /= static_cast<double>(n);
+  mean_ref /= static_cast<double>(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();  // sum (ref - mean_ref)(est - mean_est)^T + w R_ref R_est^T
+  for (size_t k = 0; k < n; ++k) {
+    const size_t i = association.ref_indices[k], j = association.est_indices[k];
+    cov.noalias() += (ref.positions[i] - mean_ref) * (est.positions[j] - mean_est).transpose();
+    cov.noalias() += orientation_weight_m2 * (ref.orientations[i].toRotationMatrix() *
+                                              est.orientations[j].toRotationMatrix().transpose());
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) D(2, 2) = -1.0;
+  Sim3 out;
+  out.rotation = svd.matrixU() * D * svd.matrixV().transpose();
+  out.translation = mean_ref - out.rotation * mean_est;
+  return out;
+}
+
 Trajectory ApplyAlignment(const Sim3& S_ref_est, const Trajectory& est) {
   Trajectory out = est;
   const Eigen::Quaterniond q(S_ref_est.rotation);

@@ -50,6 +50,19 @@ Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, AlignmentMod
 Sim3 ComputeAlignment(const Trajectory& ref, const Trajectory& est, const Association& association,
                       AlignmentMode mode, long n_to_align = -1);
 
+// The rigid S_ref_est that moves the estimated poses onto the reference ones, positions
+// and orientations together: R, t minimising
+//     sum_k || p_ref_k - (R p_est_k + t) ||^2  +  w || R_ref_k - R R_est_k ||_F^2
+// (closed form: the Kabsch/Umeyama rotation of the positions' cross-covariance plus
+// w sum_k R_ref_k R_est_k^T). The positions alone leave a rotation about a straight or
+// planar path ill-determined (a corridor walk: the roll about its axis rests on a few
+// centimetres of height), and a map brought in by it is turned by whatever the noise
+// picks; the orientations fix it. With the chordal distance ~ 2 theta^2, w = 1 m^2 weighs
+// a 1 deg orientation error as a 2.5 cm position error. Throws InputError for fewer
+// than 1 pair.
+Sim3 PoseAlignment(const Trajectory& ref, const Trajectory& est, const Association& association,
+                   double orientation_weight_m2 = 1.0);
+
 // Applies S_ref_est to every pose of `est`.
 Trajectory ApplyAlignment(const Sim3& S_ref_est, const Trajectory& est);
 

@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -155,10 +156,30 @@ MapView ReadMapView(const MapViewSources& s) {
   v.points = ReadMapPly(ply);
   const SlamMap map = ReadSlamMap(yaml);
   const Trajectory est = ReadTum(traj);
-  // The frame: the evaluation's, recovered exactly from one pose pair (trajectory_aligned
-  // is S * trajectory, pose by pose).
+  // The frame: the one the evaluation brought the map in by (metrics.json's
+  // map_alignment), else the ATE's, recovered exactly from one pose pair
+  // (trajectory_aligned is S * trajectory, pose by pose).
   Sim3 S;
-  if (fs::is_regular_file(aligned) && !est.empty()) {
+  const std::string metrics = (dir / "metrics.json").string();
+  if (fs::is_regular_file(metrics)) {
+    try {
+      const nlohmann::json j = nlohmann::json::parse(ReadFile(metrics));
+      if (j.contains("map_alignment")) {
+        const auto& q = j.at("map_alignment").at("quaternion_xyzw");
+        const auto& t = j.at("map_alignment").at("translation");
+        S.rotation = Eigen::Quaterniond(q.at(3).get<double>(), q.at(0).get<double>(), q.at(1).get<double>(),
+                                        q.at(2).get<double>())
+                         .normalized()
+                         .toRotationMatrix();
+        S.translation = Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>());
+        v.aligned = true;
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(metrics, 0, std::string("map_alignment: expected {quaternion_xyzw: [4], translation: [3]}: ") +
+                                       e.what());
+    }
+  }
+  if (!v.aligned && fs::is_regular_file(aligned) && !est.empty()) {
     const Trajectory al = ReadTum(aligned);
     std::map<double, size_t> index;
     for (size_t i = 0; i < est.size(); ++i) index[est.stamps[i]] = i;

@@ -68,7 +68,7 @@ nlohmann::json WallsJson(const WallMetrics& w) {
 
 std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, AlignmentMode mode, const std::string& gt_name,
                               const std::string& est_name, double t_max_diff, std::vector<std::string>* notes,
-                              Sim3* alignment = nullptr) {
+                              Sim3* alignment = nullptr, Association* association = nullptr) {
   AteOptions o;
   o.alignment = mode;
   o.association.t_max_diff = t_max_diff;
@@ -76,6 +76,7 @@ std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, Align
   try {
     const AteResult r = ComputeAte(gt, est, o, gt_name, est_name);
     if (alignment) *alignment = r.alignment;
+    if (association) *association = r.association;
     return AteFigures{r.stats, r.alignment.scale};
   } catch (const InputError& e) {
     notes->push_back(std::string("ATE (") + AlignmentModeName(mode) + ") of " + est_name + ": " + e.message());
@@ -344,9 +345,15 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
   if (est.size() == 0) {
     m.notes.push_back(traj_path + ": no tracked frame");
   } else {
-    m.ate_se3 = Ate(gt, est, AlignmentMode::kSE3, gt_path, traj_path, options.t_max_diff, &m.notes, &S);
+    Sim3 S_ate;
+    Association pairs;
+    m.ate_se3 = Ate(gt, est, AlignmentMode::kSE3, gt_path, traj_path, options.t_max_diff, &m.notes, &S_ate, &pairs);
     aligned = m.ate_se3.has_value();
-    if (aligned) m.aligned_trajectory = ApplyAlignment(S, est);
+    if (aligned) {
+      m.aligned_trajectory = ApplyAlignment(S_ate, est);
+      S = PoseAlignment(gt, est, pairs);
+      m.map_alignment = S;
+    }
     m.ate_sim3 = Ate(gt, est, AlignmentMode::kSim3, gt_path, traj_path, options.t_max_diff, &m.notes);
     RpeOptions ro;
     ro.delta = options.rpe_delta_m;
@@ -383,7 +390,9 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
     }
   }
 
-  // The map, in the reference frame through the trajectory's SE(3) alignment.
+  // The map, in the reference frame through the poses' alignment (positions and
+  // orientations: PoseAlignment), not the ATE's positions-only one, which leaves the
+  // roll about a corridor walk to the noise.
   const std::string map_path = (fs::path(run_dir) / "map.yaml").string();
   const std::string gt_map_path = seq_dir.empty() ? std::string() : (fs::path(seq_dir) / "gt_map.yaml").string();
   const bool have_gt_map = !gt_map_path.empty() && fs::is_regular_file(gt_map_path);
@@ -478,6 +487,11 @@ std::string FormatRunMetricsJson(const RunMetrics& m) {
               {"keyframes_se3", ate(m.ate_keyframes_se3)},
               {"keyframes_sim3", ate(m.ate_keyframes_sim3)}};
   if (m.ate_se3 && m.path_length_m > 0) j["ate"]["se3_percent_of_path"] = 100.0 * m.ate_se3->stats.rmse / m.path_length_m;
+  if (m.map_alignment) {
+    const Eigen::Quaterniond q(m.map_alignment->rotation);
+    const Eigen::Vector3d& t = m.map_alignment->translation;
+    j["map_alignment"] = {{"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}}, {"translation", {t.x(), t.y(), t.z()}}};
+  }
   j["rpe_per_m"] = {{"translation_m", m.rpe_translation_m ? StatsJson(*m.rpe_translation_m) : nlohmann::json(nullptr)},
                     {"rotation_deg", m.rpe_rotation_deg ? StatsJson(*m.rpe_rotation_deg) : nlohmann::json(nullptr)}};
   if (m.scale_drift) {

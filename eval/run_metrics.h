@@ -110,7 +110,9 @@ struct RunMetrics {
   size_t map_rooms = 0;
   std::optional<RoomMetrics> rooms_truth, rooms_lidar;  // present when the map has rooms
   std::vector<std::string> notes;                       // what could not be computed, and why
-  Trajectory aligned_trajectory;  // the run's trajectory.txt through the SE(3) alignment (for plots)
+  Trajectory aligned_trajectory;  // the run's trajectory.txt through the ATE's SE(3) alignment (for plots)
+  // S_ref_est that brings the map in (PoseAlignment: positions and orientations)
+  std::optional<Sim3> map_alignment;
 };
 
 // Throws InputError when SEQ lacks groundtruth.txt (and no reference trajectory is

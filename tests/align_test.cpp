@@ -122,5 +122,50 @@ TEST(Alignment, OriginAndScaleModes) {
   EXPECT_THAT(scale.translation, IsNearMatrix(Eigen::Vector3d::Zero(), 0.0));
 }
 
+
+TEST(PoseAlignment, RecoversKnownSE3NoiseFree) {
+  const Trajectory ref = MakeTrajectory(300);
+  Sim3 S_est_ref = KnownSim3();
+  S_est_ref.scale = 1.0;
+  const Trajectory est = Moved(ref, S_est_ref);
+  const Sim3 S = PoseAlignment(ref, est, AssociateByIndex(ref, est));
+  EXPECT_THAT(S.rotation, IsNearMatrix(S_est_ref.Inverse().rotation, 1e-9));
+  EXPECT_THAT(S.translation, IsNearMatrix(S_est_ref.Inverse().translation, 1e-9));
+  EXPECT_EQ(S.scale, 1.0);
+  EXPECT_THROW(PoseAlignment(ref, est, Association{}), InputError);
+}
+
+// A 10 m corridor walk (2 cm of sideways and 1 cm of height wobble) with 3 cm position
+// and 0.5 deg orientation noise: the positions alone leave the roll about the walk to
+// the noise; with the orientations it is recovered.
+TEST(PoseAlignment, FixesTheRollAboutAStraightWalkThatPositionsLeaveFree) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Trajectory ref;
+  for (int i = 0; i < 1000; ++i) {
+    ref.positions.emplace_back(0.01 * i, 0.02 * std::sin(i / 20.0), 1.2 + 0.01 * std::sin(i / 7.0));
+    ref.orientations.emplace_back(Eigen::AngleAxisd(0.3 * std::sin(i / 50.0), Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()));
+  }
+  Sim3 S_est_ref = KnownSim3();
+  S_est_ref.scale = 1.0;
+  Trajectory est = Moved(ref, S_est_ref);
+  for (size_t i = 0; i < est.size(); ++i) {
+    est.positions[i] += 0.03 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d axis = Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized();
+    est.orientations[i] = (Eigen::AngleAxisd(0.5 * M_PI / 180.0, axis) * est.orientations[i]).normalized();
+  }
+  const Eigen::Matrix3d truth = S_est_ref.Inverse().rotation;
+  auto error_deg = [&](const Sim3& S) {
+    return Eigen::AngleAxisd(S.rotation.transpose() * truth).angle() * 180.0 / M_PI;
+  };
+  const double positions_only = error_deg(ComputeAlignment(ref, est, AlignmentMode::kSE3));
+  const double poses = error_deg(PoseAlignment(ref, est, AssociateByIndex(ref, est)));
+  RecordProperty("positions_only_deg", std::to_string(positions_only));
+  RecordProperty("poses_deg", std::to_string(poses));
+  EXPECT_GT(positions_only, 3.0);
+  EXPECT_LT(poses, 0.3);
+}
+
 }  // namespace
 }  // namespace mhslam::eval

@@ -890,10 +890,12 @@ TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
   SemanticBounds b;
   b.min_walls = 2;
   b.margin = 1.0;
-  // 2.8 deg, 4.1 cm measured (1 spp, at the true walls' centres, 12 m long): one plane
-  // for each 12 m wall of a map that bends a little along it (split into two walls
-  // each, as before walls merged, 1.9 deg and 3.4 cm, but precision 0.6)
-  b.max_angle_deg = 3.5;
+  // 0.69 deg, 3.7 cm measured (1 spp, at the true walls' centres, 12 m long): one plane
+  // for each 12 m wall of a map that bends a little along it. (Through the ATE's
+  // positions-only alignment the same map measured 2.8 deg on one machine and 7.3 deg
+  // on another: the roll about the corridor was the noise's; the map now comes in by
+  // the poses, eval::PoseAlignment.)
+  b.max_angle_deg = 1.5;
   b.max_offset_m = 0.05;
   b.rooms = 1;  // the corridor (two-wall); the office has one labelled wall
   ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);

@@ -429,11 +429,12 @@ TEST(SuiteEndToEnd, DisablingTheRoomFactorTripsTheSeq04Gate) {
                         &out, &err);
   EXPECT_EQ(rc, 3) << err;
   EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic room_recall_min: not measured"));
-  // and the accuracy with it: without its room (the corridor's parallel walls) the
-  // semantic run is worse than the baseline over the frames both tracked, past the
-  // profile's +25 % (+69 % when this was written, against -7 % with the room)
-  EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic vs_baseline = +"));
+  EXPECT_THAT(err, HasSubstr("suite: gate failed: seq04 semantic room_centre_median_m: not measured"));
   EXPECT_THAT(err, ::testing::Not(HasSubstr("seq04 baseline")));
+  // The ATE that goes with it is not asserted: on this single-seed 15 fps cut the room
+  // layer's effect on seq04 is within the run-to-run chaos of where tracking is lost
+  // (without rooms +69 % against the baseline on the machine that wrote this test, +4 %
+  // on another; with them -7 % and +28 %). The full profile's 3-seed means carry it.
 }
 
 }  // namespace
