@@ -44,7 +44,10 @@ namespace {
 
 // Umeyama over `count` pairs given by accessors est(k), ref(k) (no copies).
 template <typename EstAt, typename RefAt>
-std::optional<Sim3> UmeyamaImpl(size_t count, const EstAt& est, const RefAt& ref, bool with_scale) {
+// `extra` is added to the positions' cross-covariance before its SVD (PoseAlignment's
+// orientation term, already divided by count).
+std::optional<Sim3> UmeyamaImpl(size_t count, const EstAt& est, const RefAt& ref, bool with_scale,
+                                const Eigen::Matrix3d& extra = Eigen::Matrix3d::Zero()) {
   if (count == 0) return std::nullopt;
   const double inv_n = 1.0 / static_cast<double>(count);
   Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_ref = Eigen::Vector3d::Zero();
@@ -64,6 +67,7 @@ std::optional<Sim3> UmeyamaImpl(size_t count, const EstAt& est, const RefAt& ref
   }
   sigma_est *= inv_n;
   cov *= inv_n;
+  cov += extra;
 
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d d = svd.singularValues();
@@ -141,27 +145,18 @@ Sim3 PoseAlignment(const Trajectory& ref, const Trajectory& est, const Associati
                    double orientation_weight_m2) {
   const size_t n = association.size();
   if (n < 1) throw InputError("pose alignment needs at least 1 associated pose pair, found 0");
-  Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_ref = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d orientations = Eigen::Matrix3d::Zero();  // (w / n) sum R_ref R_est^T
   for (size_t k = 0; k < n; ++k) {
-    mean_est += est.positions[association.est_indices[k]];
-    mean_ref += ref.positions[association.ref_indices[k]];
+    orientations.noalias() += ref.orientations[association.ref_indices[k]].toRotationMatrix() *
+                              est.orientations[association.est_indices[k]].toRotationMatrix().transpose();
   }
-  mean_est /= static_cast<double>(n);
-  mean_ref /= static_cast<double>(n);
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();  // sum (ref - mean_ref)(est - mean_est)^T + w R_ref R_est^T
-  for (size_t k = 0; k < n; ++k) {
-    const size_t i = association.ref_indices[k], j = association.est_indices[k];
-    cov.noalias() += (ref.positions[i] - mean_ref) * (est.positions[j] - mean_est).transpose();
-    cov.noalias() += orientation_weight_m2 * (ref.orientations[i].toRotationMatrix() *
-                                              est.orientations[j].toRotationMatrix().transpose());
-  }
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) D(2, 2) = -1.0;
-  Sim3 out;
-  out.rotation = svd.matrixU() * D * svd.matrixV().transpose();
-  out.translation = mean_ref - out.rotation * mean_est;
-  return out;
+  orientations *= orientation_weight_m2 / static_cast<double>(n);
+  const auto S = UmeyamaImpl(
+      n, [&](size_t k) -> const Eigen::Vector3d& { return est.positions[association.est_indices[k]]; },
+      [&](size_t k) -> const Eigen::Vector3d& { return ref.positions[association.ref_indices[k]]; }, false,
+      orientations);
+  if (!S) throw InputError("pose alignment is degenerate for these " + std::to_string(n) + " pose pairs");
+  return *S;
 }
 
 Trajectory ApplyAlignment(const Sim3& S_ref_est, const Trajectory& est) {

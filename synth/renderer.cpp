@@ -381,7 +381,7 @@ cv::Mat Renderer::RenderFrame(const Motion& motion, double t, uint64_t frame_ind
   const uint64_t jitter_base = Mix(Mix(scene.render.seed ^ 0x7a11e5ULL) ^ frame_index);
   const uint64_t noise_base = Mix(Mix(scene.render.seed ^ 0x5e5503ULL) ^ frame_index);
   const float inv_grid = 1.0f / static_cast<float>(grid);
-  // Four samples of row y, k .. k + 3, into lanes l0 .. l0 + 3 of packet P, by the
+  // Four samples of row y, i0 .. i0 + 3, into lanes l0 .. l0 + 3 of packet P, by the
   // operations (in the order) of the scalar
   //   px = (x - 0.5f) + (sx + jx) / grid;  py = (y - 0.5f) + (sy + jy) / grid
   //   ts = t + (py - (H - 1) / 2) line_s + ((s + jt) / spp - 0.5) exposure      (double)
