@@ -73,6 +73,7 @@ std::vector<WallPlane> GtWallPlanes(const GtMap& map, double step) {
     p.id = w.id;
     p.normal = w.plane.head<3>();
     p.d = w.plane[3];
+    p.markers = w.markers;
     for (const auto& c : w.polygon) p.centre += c;
     p.centre /= static_cast<double>(w.polygon.size());
     // samples on the rectangle spanned by corner 0 -> 1 and corner 0 -> 3

@@ -58,12 +58,20 @@ nlohmann::json WallsJson(const WallMetrics& w) {
     matched.push_back({{"reference", e.reference_id}, {"estimate", e.estimate_id}, {"angle_deg", e.angle_deg},
                        {"offset_m", e.offset_m}, {"rms_m", e.rms_m}});
   }
-  return {{"reference_walls", w.reference_walls}, {"estimated_walls", w.estimated_walls},
+  nlohmann::json j = {{"reference_walls", w.reference_walls}, {"estimated_walls", w.estimated_walls},
           {"precision", OptionalJson(w.precision)},   {"recall", OptionalJson(w.recall)},
           {"median_angle_deg", OptionalJson(w.median_angle_deg)}, {"max_angle_deg", OptionalJson(w.max_angle_deg)},
           {"median_offset_m", OptionalJson(w.median_offset_m)},   {"max_offset_m", OptionalJson(w.max_offset_m)},
           {"median_rms_m", OptionalJson(w.median_rms_m)},         {"max_rms_m", OptionalJson(w.max_rms_m)},
-          {"matched", matched}};
+          {"matched", matched}, {"association", w.by_markers ? "markers" : "geometry"}};
+  if (w.by_markers) {
+    j["reached_walls"] = w.reached_walls;
+    j["recall_labelled"] = OptionalJson(w.recall_labelled);
+    j["split_walls"] = w.split_walls;
+    j["mixed_walls"] = w.mixed_walls;
+    j["unlabelled_walls"] = w.unlabelled_walls;
+  }
+  return j;
 }
 
 std::optional<AteFigures> Ate(const Trajectory& gt, const Trajectory& est, AlignmentMode mode, const std::string& gt_name,
@@ -89,17 +97,25 @@ nlohmann::json RoomsJson(const RoomMetrics& r) {
   for (const RoomError& e : r.matched) {
     matched.push_back({{"id", e.id}, {"name", e.name}, {"kind", e.kind}, {"centre_m", e.centre_m}});
   }
-  return {{"reference_rooms", r.reference_rooms}, {"estimated_rooms", r.estimated_rooms},
+  nlohmann::json j = {{"reference_rooms", r.reference_rooms}, {"estimated_rooms", r.estimated_rooms},
           {"precision", OptionalJson(r.precision)}, {"recall", OptionalJson(r.recall)},
           {"median_centre_m", OptionalJson(r.median_centre_m)}, {"max_centre_m", OptionalJson(r.max_centre_m)},
           {"matched", matched}};
+  if (r.reached_rooms) {
+    j["reached_rooms"] = *r.reached_rooms;
+    j["recall_labelled"] = OptionalJson(r.recall_labelled);
+  }
+  return j;
 }
 
 void FinishRoomMetrics(RoomMetrics* r, bool with_recall) {
   std::vector<double> e;
   for (const RoomError& m : r->matched) e.push_back(m.centre_m);
   if (r->estimated_rooms) r->precision = static_cast<double>(r->matched.size()) / r->estimated_rooms;
-  if (with_recall && r->reference_rooms) r->recall = static_cast<double>(r->matched.size()) / r->reference_rooms;
+  if (with_recall && r->reached_rooms && *r->reached_rooms) {
+    r->recall = static_cast<double>(r->matched.size()) / static_cast<double>(*r->reached_rooms);
+  }
+  if (with_recall && r->reference_rooms) r->recall_labelled = static_cast<double>(r->matched.size()) / r->reference_rooms;
   if (!e.empty()) {
     const ErrorStatistics st = ComputeStatistics(e);
     r->median_centre_m = st.median;
@@ -163,8 +179,12 @@ SlamMap ReadSlamMap(const std::string& path) {
       p.normal = n.normalized();
       p.d = plane[3].as<double>() / n.norm();
       p.centre = w["centre"] ? Vec3(path, w["centre"], "walls: centre") : Eigen::Vector3d(-p.d * p.normal);
+      if (const YAML::Node ids = w["markers"]) {
+        if (!ids.IsSequence()) Fail(path, ids, "walls: markers: expected a list of marker ids");
+        for (const YAML::Node& id : ids) p.markers.push_back(id.as<int>());
+      }
     } catch (const YAML::Exception&) {
-      Fail(path, w, "walls: expected {id, plane: [nx, ny, nz, d], centre: [x, y, z]}");
+      Fail(path, w, "walls: expected {id, plane: [nx, ny, nz, d], centre: [x, y, z], markers: [ids]}");
     }
     map.walls.push_back(p);
   });
@@ -226,11 +246,34 @@ const WallPlane* FindWall(const std::vector<WallPlane>& walls, const std::string
 }
 
 // est_walls: the map's walls in the reference frame.
+// Whether a room of the truth has two opposite walls that each hold a mapped marker.
+bool RoomReached(const GtRoom& room, const GtMap& truth, const std::vector<int>& mapped) {
+  std::vector<Eigen::Vector3d> reached;  // the normals of its walls with a mapped marker
+  for (const std::string& wid : room.walls) {
+    const auto w = std::find_if(truth.walls.begin(), truth.walls.end(), [&](const GtWall& g) { return g.id == wid; });
+    if (w == truth.walls.end()) continue;
+    const bool any = std::any_of(w->markers.begin(), w->markers.end(), [&](int id) {
+      return std::find(mapped.begin(), mapped.end(), id) != mapped.end();
+    });
+    if (any) reached.push_back(w->plane.head<3>());
+  }
+  for (size_t i = 0; i < reached.size(); ++i) {
+    for (size_t j = i + 1; j < reached.size(); ++j) {
+      if (reached[i].dot(reached[j]) < -0.9) return true;
+    }
+  }
+  return false;
+}
+
 RoomMetrics TruthRoomErrors(const SlamMap& map, const std::vector<WallPlane>& est_walls, const GtMap& truth,
                             const Sim3& S) {
   RoomMetrics r;
   r.reference_rooms = truth.rooms.size();
   r.estimated_rooms = map.rooms.size();
+  std::vector<int> mapped;
+  for (const SlamMapMarker& e : map.markers) mapped.push_back(e.id);
+  r.reached_rooms = static_cast<size_t>(
+      std::count_if(truth.rooms.begin(), truth.rooms.end(), [&](const GtRoom& g) { return RoomReached(g, truth, mapped); }));
   for (const SlamMapRoom& e : map.rooms) {
     const auto t = std::find_if(truth.rooms.begin(), truth.rooms.end(), [&](const GtRoom& g) { return g.id == e.id; });
     if (t == truth.rooms.end()) continue;
@@ -434,9 +477,9 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
     }
     if (!map.walls.empty()) {
       if (have_gt_map) {
-        WallMatchOptions oriented = options.walls;
-        oriented.oriented = true;
-        m.walls_truth = MatchWalls(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, oriented);
+        std::vector<int> mapped;
+        for (const SlamMapMarker& e : map.markers) mapped.push_back(e.id);
+        m.walls_truth = AssociateWallsByMarkers(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, mapped);
       }
       const std::string lidar =
           !options.reference_cloud.empty() ? options.reference_cloud
@@ -572,6 +615,11 @@ std::string FormatRunMetricsText(const RunMetrics& m) {
                   w->median_offset_m ? std::to_string(*w->median_offset_m).c_str() : "n/a",
                   w->median_rms_m ? std::to_string(*w->median_rms_m).c_str() : "n/a");
     out += buf;
+    if (w->by_markers) {
+      std::snprintf(buf, sizeof(buf), "                    by markers: %zu labelled walls reached; %zu split, %zu mixed, %zu unlabelled\n",
+                    w->reached_walls, w->split_walls, w->mixed_walls, w->unlabelled_walls);
+      out += buf;
+    }
   };
   walls("truth", m.walls_truth);
   walls("LiDAR", m.walls_lidar);
@@ -582,6 +630,11 @@ std::string FormatRunMetricsText(const RunMetrics& m) {
                   r->median_centre_m ? std::to_string(*r->median_centre_m).c_str() : "n/a",
                   r->max_centre_m ? std::to_string(*r->max_centre_m).c_str() : "n/a");
     out += buf;
+    if (r->reached_rooms) {
+      std::snprintf(buf, sizeof(buf), "                    %zu rooms reached (two opposite walls with mapped markers)\n",
+                    *r->reached_rooms);
+      out += buf;
+    }
   };
   rooms("truth", m.rooms_truth);
   rooms("LiDAR", m.rooms_lidar);

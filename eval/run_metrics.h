@@ -63,10 +63,15 @@ struct RoomError {
   std::string name, kind;  // kind: the map's (two-wall | four-wall)
   double centre_m = 0.0;
 };
+// Against the truth, recall is over the rooms the run reached: those with two opposite
+// labelled walls that each hold a marker the map has (a room can only be made from an
+// opposite pair; a four-wall room from one pair is a two-wall room until the other is
+// mapped); recall_labelled over every room of gt_map.yaml.
 struct RoomMetrics {
   std::vector<RoomError> matched;
   size_t reference_rooms = 0, estimated_rooms = 0;
-  std::optional<double> precision, recall, median_centre_m, max_centre_m;
+  std::optional<size_t> reached_rooms;  // the truth only
+  std::optional<double> precision, recall, recall_labelled, median_centre_m, max_centre_m;
 };
 
 struct AteFigures {

@@ -150,6 +150,7 @@ MapRow ReadMapRow(const std::string& path_in) {
     r.walls_mapped = JsonNumber(j, {"walls", "map"});
     r.wall_matched = JsonNumber(j, {"walls", "truth", "matched"});
     r.wall_truth = JsonNumber(j, {"walls", "truth", "reference_walls"});
+    r.wall_reached = JsonNumber(j, {"walls", "truth", "reached_walls"});
     r.wall_precision = JsonNumber(j, {"walls", "truth", "precision"});
     r.wall_recall = JsonNumber(j, {"walls", "truth", "recall"});
     r.wall_angle_deg = JsonNumber(j, {"walls", "truth", "median_angle_deg"});
@@ -162,6 +163,7 @@ MapRow ReadMapRow(const std::string& path_in) {
     r.rooms_mapped = JsonNumber(j, {"rooms", "map"});
     r.room_matched = JsonNumber(j, {"rooms", "truth", "matched"});
     r.room_truth = JsonNumber(j, {"rooms", "truth", "reference_rooms"});
+    r.room_reached = JsonNumber(j, {"rooms", "truth", "reached_rooms"});
     r.room_precision = JsonNumber(j, {"rooms", "truth", "precision"});
     r.room_recall = JsonNumber(j, {"rooms", "truth", "recall"});
     r.room_centre_m = JsonNumber(j, {"rooms", "truth", "median_centre_m"});
@@ -176,7 +178,8 @@ std::string FormatWallTable(const std::vector<MapRow>& rows, TableFormat format)
   return FormatMapTable(rows, format, &MapRow::walls_mapped,
                         {{"walls", &MapRow::walls_mapped, 1, -1},
                          {"matched", &MapRow::wall_matched, 1, -1},
-                         {"true walls", &MapRow::wall_truth, 1, -1},
+                         {"labelled walls", &MapRow::wall_truth, 1, -1},
+                         {"reached", &MapRow::wall_reached, 1, -1},
                          {"precision", &MapRow::wall_precision, 1, 2},
                          {"recall", &MapRow::wall_recall, 1, 2},
                          {"median angle (deg)", &MapRow::wall_angle_deg, 1, 2},
@@ -192,6 +195,7 @@ std::string FormatRoomTable(const std::vector<MapRow>& rows, TableFormat format)
                         {{"rooms", &MapRow::rooms_mapped, 1, -1},
                          {"matched", &MapRow::room_matched, 1, -1},
                          {"true rooms", &MapRow::room_truth, 1, -1},
+                         {"reached", &MapRow::room_reached, 1, -1},
                          {"precision", &MapRow::room_precision, 1, 2},
                          {"recall", &MapRow::room_recall, 1, 2},
                          {"median centre (cm)", &MapRow::room_centre_m, 100, 1},

@@ -29,9 +29,9 @@ std::string FormatAteTable(const std::vector<RunRow>& rows, TableFormat format);
 // against the LiDAR reference); absent where the run could not measure them.
 struct MapRow {
   std::string sequence, mode, source;
-  std::optional<double> walls_mapped, wall_matched, wall_truth, wall_precision, wall_recall, wall_angle_deg,
+  std::optional<double> walls_mapped, wall_matched, wall_truth, wall_reached, wall_precision, wall_recall, wall_angle_deg,
       wall_offset_m, lidar_matched, lidar_walls, lidar_angle_deg, lidar_offset_m, lidar_rms_m;
-  std::optional<double> rooms_mapped, room_matched, room_truth, room_precision, room_recall, room_centre_m,
+  std::optional<double> rooms_mapped, room_matched, room_truth, room_reached, room_precision, room_recall, room_centre_m,
       room_lidar_centre_m;
 };
 MapRow ReadMapRow(const std::string& path);  // metrics.json or a run folder; InputError names the file

@@ -38,13 +38,20 @@ bool Near(const Map& map, const MapWall& a, const MapWall& b, double max_gap_m) 
   });
 }
 
+// Whether marker m may join (`factor` 1) or stay on (2) wall w: a wall of a dictionary
+// room (w.room >= 0) has one wall a side, so room_max_offset_m; any other wall
+// max_offset_m.
+bool Fits(const MapWall& w, const MapMarker& m, const WallOptions& o, double factor) {
+  return Agrees(w, m, factor * o.max_angle_deg, factor * (w.room >= 0 ? o.room_max_offset_m : o.max_offset_m));
+}
+
 // Walls that agree now that their markers were refined become one (a marker placed
 // while the map had drifted started a wall of its own beside its true one;
 // corridor_small: two pairs 25 cm apart then, 2-4 cm after the final optimisation):
-// two walls of the same room (without a dictionary, with markers within max_gap_m)
-// merge when the markers of each would join the other (the joining thresholds). The
-// lower id keeps the wall, refitted to all the markers.
-int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {
+// two walls of the same room (outside the dictionary's rooms, with markers within
+// max_gap_m) merge when the markers of each would join the other (the joining
+// thresholds). The lower id keeps the wall, refitted to all the markers.
+int MergeWalls(Map* map, const WallOptions& o) {
   std::vector<MapWall>& walls = map->walls();
   int merged = 0;
   for (bool again = true; again;) {
@@ -54,12 +61,12 @@ int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {
         MapWall& a = walls[i];
         MapWall& b = walls[j];
         if (a.markers.empty() || b.markers.empty()) continue;
-        if (have_rooms ? a.room != b.room : !Near(*map, a, b, o.max_gap_m)) continue;
+        if (a.room != b.room || (a.room < 0 && !Near(*map, a, b, o.max_gap_m))) continue;
         if (a.normal.dot(b.normal) < std::cos(o.max_angle_deg * M_PI / 180.0)) continue;
         auto agree = [&](const MapWall& w, const MapWall& with) {
           return std::all_of(w.markers.begin(), w.markers.end(), [&](int id) {
             const MapMarker* m = map->FindMarker(id);
-            return m && m->valid && Agrees(with, *m, o.max_angle_deg, o.max_offset_m);
+            return m && m->valid && Fits(with, *m, o, 1.0);
           });
         };
         if (!agree(a, b) || !agree(b, a)) continue;
@@ -79,7 +86,9 @@ int MergeWalls(Map* map, bool have_rooms, const WallOptions& o) {
 
 void WallOptions::Check() const {
   if (!(max_angle_deg > 0.0 && max_angle_deg < 90.0)) throw InputError("wall max_angle_deg must be in (0, 90)");
-  if (!(max_offset_m > 0.0) || !(max_gap_m > 0.0)) throw InputError("wall max_offset_m and max_gap_m must be > 0");
+  if (!(max_offset_m > 0.0) || !(max_gap_m > 0.0) || !(room_max_offset_m > 0.0)) {
+    throw InputError("wall max_offset_m, room_max_offset_m and max_gap_m must be > 0");
+  }
   if (!(sigma_angle_deg > 0.0) || !(sigma_offset_m > 0.0)) throw InputError("wall sigmas must be > 0");
   if (!(min_side_px >= 0.0) || !(full_weight_side_px > 0.0)) {
     throw InputError("wall min_side_px must be >= 0 and full_weight_side_px > 0");
@@ -153,7 +162,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
                                    [&](int id) {
                                      const MapMarker* m = map->FindMarker(id);
                                      return !m || !m->valid ||
-                                            (w.markers.size() > 1 && !Agrees(w, *m, 2.0 * o.max_angle_deg, 2.0 * o.max_offset_m));
+                                            (w.markers.size() > 1 && !Fits(w, *m, o, 2.0));
                                    }),
                     w.markers.end());
     if (w.markers.size() != before) {
@@ -170,9 +179,9 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
     double best_offset = 1e300;
     for (MapWall& w : walls) {
       if (w.markers.empty()) continue;
-      if (rooms && w.room != room) continue;  // the dictionary says which room a marker is in
-      if (!Agrees(w, m, o.max_angle_deg, o.max_offset_m)) continue;
-      if (!rooms && !NearMarker(*map, w, m, o.max_gap_m)) continue;
+      if (w.room != room) continue;  // the dictionary says which room a marker is in
+      if (!Fits(w, m, o, 1.0)) continue;
+      if (room < 0 && !NearMarker(*map, w, m, o.max_gap_m)) continue;
       const double offset = std::abs(w.normal.dot(m.T_w_m.translation()) + w.d);
       if (offset < best_offset) {
         best_offset = offset;
@@ -195,7 +204,7 @@ int UpdateWalls(Map* map, const std::optional<RoomDictionary>& rooms, const Wall
     FitWall(*map, best);
     ++changed;
   }
-  changed += MergeWalls(map, rooms.has_value(), o);
+  changed += MergeWalls(map, o);
   return changed;
 }
 

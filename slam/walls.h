@@ -2,7 +2,8 @@
 // mapped marker gives a plane (its z axis and centre in the world). A marker joins the
 // wall of its room (from the room dictionary; without one, any wall) whose plane it
 // agrees with: normals within max_angle_deg and its centre within max_offset_m of the
-// plane (and, without a dictionary, within max_gap_m of one of the wall's markers);
+// plane (room_max_offset_m in a room of the dictionary; outside its rooms, also within
+// max_gap_m of one of the wall's markers);
 // otherwise it starts a new wall. A wall's plane starts as the fit to its markers
 // (mean normal, mean offset) and is then refined by the bundle adjustment through the
 // marker-to-wall factors. A marker that no longer agrees with its wall after the
@@ -23,6 +24,12 @@ struct WallOptions {
   double max_angle_deg = 10.0;   // a marker's normal vs the wall's
   double max_offset_m = 0.10;    // a marker's centre vs the wall's plane
   double max_gap_m = 4.0;        // without a dictionary: nearest marker of the wall
+  // A room of the dictionary has one wall a side (a corridor two, a room four), so a
+  // marker of the room joins the wall it faces the way of up to this far from its
+  // plane (markers in none of its rooms: max_offset_m and max_gap_m): the map drifts along a wall (marker_wall_small: one 7 m wall of 8 markers
+  // mapped as three, 3 and 21 cm apart), and the marker-to-wall factors then pull the
+  // markers back into one plane.
+  double room_max_offset_m = 0.5;
   // The marker-to-wall factor's standard deviations: the marker's normal vs the wall's
   // (radians of the tangent components) and its centre's distance to the plane.
   double sigma_angle_deg = 1.0;

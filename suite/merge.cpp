@@ -119,9 +119,11 @@ std::optional<double> RunFigure(const Json& m, const std::string& figure) {
   if (figure == "wall_angle_median_deg") return At(m, {"walls", "truth", "median_angle_deg"});
   if (figure == "wall_offset_median_m") return At(m, {"walls", "truth", "median_offset_m"});
   if (figure == "wall_recall_min") return At(m, {"walls", "truth", "recall"});
+  if (figure == "wall_labelled_recall_min") return At(m, {"walls", "truth", "recall_labelled"});
   if (figure == "wall_precision_min") return At(m, {"walls", "truth", "precision"});
   if (figure == "room_centre_median_m") return At(m, {"rooms", "truth", "median_centre_m"});
   if (figure == "room_recall_min") return At(m, {"rooms", "truth", "recall"});
+  if (figure == "room_labelled_recall_min") return At(m, {"rooms", "truth", "recall_labelled"});
   if (figure == "room_precision_min") return At(m, {"rooms", "truth", "precision"});
   if (figure == "scale_p5_min") return At(m, {"scale_per_m", "p5"});
   if (figure == "scale_p95_max") return At(m, {"scale_per_m", "p95"});
@@ -137,12 +139,14 @@ std::optional<double> RunFigure(const Json& m, const std::string& figure) {
     return static_cast<double>(t->at("matched").size());
   }
   if (figure == "wall_truth") return At(m, {"walls", "truth", "reference_walls"});
+  if (figure == "wall_reached") return At(m, {"walls", "truth", "reached_walls"});
   if (figure == "room_matched") {
     const Json* t = m.contains("rooms") ? &m["rooms"]["truth"] : nullptr;
     if (!t || !t->is_object()) return std::nullopt;
     return static_cast<double>(t->at("matched").size());
   }
   if (figure == "room_truth") return At(m, {"rooms", "truth", "reference_rooms"});
+  if (figure == "room_reached") return At(m, {"rooms", "truth", "reached_rooms"});
   if (figure == "room_lidar_centre_median_m") return At(m, {"rooms", "lidar", "median_centre_m"});
   return std::nullopt;
 }
@@ -527,9 +531,10 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   static const std::vector<std::string> kFigures = {
       "ate_rmse_m", "ate_std_m", "ate_path_percent", "tracked_min", "scale_median", "scale_p5_min", "scale_p95_max",
       "marker_position_median_m", "walls_mapped",
-      "wall_matched", "wall_truth", "wall_angle_median_deg", "wall_offset_median_m", "wall_precision_min",
-      "wall_recall_min", "wall_lidar_angle_median_deg", "wall_lidar_offset_median_m", "wall_lidar_rms_median_m",
-      "rooms_mapped", "room_matched", "room_truth", "room_centre_median_m", "room_precision_min", "room_recall_min",
+      "wall_matched", "wall_truth", "wall_reached", "wall_angle_median_deg", "wall_offset_median_m", "wall_precision_min",
+      "wall_recall_min", "wall_labelled_recall_min", "wall_lidar_angle_median_deg", "wall_lidar_offset_median_m", "wall_lidar_rms_median_m",
+      "rooms_mapped", "room_matched", "room_truth", "room_reached", "room_centre_median_m", "room_precision_min", "room_recall_min",
+      "room_labelled_recall_min",
       "room_lidar_centre_median_m"};
   Json jruns = Json::array();
   for (const RunRecord& r : runs) {

@@ -84,9 +84,11 @@ class EvalRun : public ::testing::Test {
         c += 0.05 * w.normal;
       }
       const Eigen::Vector3d na = A_.linear() * n, ca = A_ * c;
-      char b[256];
-      std::snprintf(b, sizeof(b), "  - {id: %s, plane: [%.12g, %.12g, %.12g, %.12g], centre: %s}\n", w.id.c_str(), na.x(),
-                    na.y(), na.z(), -na.dot(ca), Vec(ca).c_str());
+      std::string ids;
+      for (int id : w.markers) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+      char b[320];
+      std::snprintf(b, sizeof(b), "  - {id: %s, plane: [%.12g, %.12g, %.12g, %.12g], centre: %s, markers: [%s]}\n",
+                    w.id.c_str(), na.x(), na.y(), na.z(), -na.dot(ca), Vec(ca).c_str(), ids.c_str());
       map += b;
     }
     // the corridor's room: 4 cm off the centre line across the corridor and 1 m along
@@ -143,6 +145,11 @@ TEST_F(EvalRun, RecoversTheKnownTrajectoryMarkerAndWallErrors) {
     }
   }
   EXPECT_NEAR(*m.walls_truth->precision, 1.0, 1e-12);
+  EXPECT_TRUE(m.walls_truth->by_markers);
+  // every marker mapped: the four labelled walls reached, two of them written as walls
+  EXPECT_EQ(m.walls_truth->reference_walls, 4u);
+  EXPECT_EQ(m.walls_truth->reached_walls, 4u);
+  EXPECT_NEAR(*m.walls_truth->recall, 0.5, 1e-12);
 
   // against the LiDAR reference: the same two walls found, within the extraction's error
   ASSERT_TRUE(m.walls_lidar.has_value());
@@ -167,6 +174,11 @@ TEST_F(EvalRun, RecoversTheKnownTrajectoryMarkerAndWallErrors) {
   ASSERT_EQ(m.rooms_truth->matched.size(), 1u);
   EXPECT_NEAR(m.rooms_truth->matched[0].centre_m, 0.04, 1e-6);
   EXPECT_DOUBLE_EQ(*m.rooms_truth->precision, 1.0);
+  // the corridor's two walls hold mapped markers: reached, and found
+  ASSERT_TRUE(m.rooms_truth->reached_rooms.has_value());
+  EXPECT_EQ(*m.rooms_truth->reached_rooms, 1u);
+  EXPECT_DOUBLE_EQ(*m.rooms_truth->recall, 1.0);
+  EXPECT_DOUBLE_EQ(*m.rooms_truth->recall_labelled, 1.0 / static_cast<double>(m.rooms_truth->reference_rooms));
   ASSERT_TRUE(m.rooms_lidar.has_value());
   ASSERT_EQ(m.rooms_lidar->matched.size(), 1u);
   EXPECT_NEAR(m.rooms_lidar->matched[0].centre_m, 0.04, 0.03);

@@ -218,15 +218,35 @@ TEST(Rooms, FormFromTheDictionaryOnceOppositeWallsAreMapped) {
   EXPECT_NEAR(map.rooms()[1].centre.x(), 2.01, 1e-12);
 }
 
-// A marker placed while the map had drifted (15 cm off its wall) starts a wall of its
-// own; once the adjustment has brought it back, the two walls are one again, and the
-// room's side with them. Walls that only look alike stay apart: parallel but 30 cm apart,
-// or of another room.
+// With a dictionary a room has one wall a side: a marker of the room placed while the
+// map had drifted (30 cm off the plane of its wall's other markers) joins that wall, so
+// the marker-to-wall factors can pull the two back into one plane; without one (or
+// outside its rooms), 30 cm is a recess or a pillar, another wall.
+TEST(Walls, ADriftedMarkerJoinsItsRoomsWall) {
+  const RoomDictionary dict = Dictionary();
+  // markers a (on the north wall, x = 2) and b (`off` metres off it, x = 3): one wall?
+  auto one_wall = [](int a, int b, double off, const std::optional<RoomDictionary>& rooms) {
+    Map map;
+    AddMarker(&map, a, kNorth, {2.0, 1.0, 1.5});
+    AddMarker(&map, b, Plane{kNorth.n, kNorth.d + off}, {3.0, 1.0, 1.5});
+    UpdateWalls(&map, rooms, AnyView());
+    return map.WallOfMarker(a) == map.WallOfMarker(b);
+  };
+  EXPECT_TRUE(one_wall(1, 2, 0.3, dict));
+  EXPECT_FALSE(one_wall(1, 2, 0.3, std::nullopt));
+  EXPECT_FALSE(one_wall(20, 21, 0.3, dict));  // in none of the dictionary's rooms: no room to say so
+  EXPECT_FALSE(one_wall(1, 2, 0.6, dict));    // farther than room_max_offset_m: a wall of its own
+}
+
+// A marker placed while the map had drifted far (60 cm off its wall) starts a wall of
+// its own; once the adjustment has brought it back, the two walls are one again, and
+// the room's side with them. Walls that only look alike stay apart: parallel but 30 cm
+// apart without a dictionary, or of another room.
 TEST(Walls, WallsThatAgreeAfterRefinementMerge) {
   const RoomDictionary dict = Dictionary();
   Map map;
   AddMarker(&map, 1, kNorth, {2.0, 1.0, 1.5});
-  AddMarker(&map, 2, Plane{kNorth.n, kNorth.d + 0.15}, {5.0, 1.0, 1.5});
+  AddMarker(&map, 2, Plane{kNorth.n, kNorth.d + 0.6}, {5.0, 1.0, 1.5});
   AddMarker(&map, 3, kSouth, {3.0, -3.0, 1.1});
   UpdateWalls(&map, dict, AnyView());
   UpdateRooms(&map, dict, RoomOptions{});

@@ -14,6 +14,9 @@ std::vector<WallPlane> TrueWalls(const synth::SceneGeometry& g) {
     if (w.open) continue;
     WallPlane p;
     p.id = w.id;
+    for (const synth::MarkerGeometry& m : g.markers) {
+      if (m.wall == w.id) p.markers.push_back(m.id);
+    }
     p.normal = w.normal;
     p.d = w.d;
     p.centre = w.Point(0.5 * w.length, 0.5 * w.height);
@@ -60,6 +63,60 @@ TEST(WallMetrics, ReportsAKnownPerturbationExactly) {
   const WallMetrics shifted = MatchWalls(reference, {Perturb(reference[1], 0.0, 0.07)});
   ASSERT_EQ(shifted.matched.size(), 1u);
   EXPECT_NEAR(shifted.matched[0].rms_m, 0.07, 1e-9);
+}
+
+const WallPlane& Named(const std::vector<WallPlane>& walls, const std::string& id) {
+  for (const WallPlane& w : walls) {
+    if (w.id == id) return w;
+  }
+  throw std::runtime_error("no wall " + id);
+}
+
+WallPlane Holding(WallPlane w, std::vector<int> markers) {
+  w.markers = std::move(markers);
+  return w;
+}
+
+// corridor_small: markers 1 3 5 7 on corridor/north, 2 4 6 8 on corridor/south, 9 on
+// corridor/east, 10 on office/north; the other four walls carry none.
+TEST(WallMetrics, TheTruthAssociatesWallsByTheirMarkers) {
+  const synth::Scene scene = synth::LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml");
+  const auto truth = TrueWalls(synth::BuildGeometry(scene));
+  const WallPlane& north = Named(truth, "corridor/north");
+  const WallPlane& south = Named(truth, "corridor/south");
+  const WallPlane& east = Named(truth, "corridor/east");
+  ASSERT_EQ(north.markers, (std::vector<int>{1, 3, 5, 7}));
+  const std::vector<WallPlane> estimate = {
+      Holding(Perturb(north, 12.0, 0.5), {1, 3, 5}),  // far off (a drifted map): still its wall, error reported
+      Holding(Perturb(north, 0.5, 0.01), {7}),        // the same true wall again: a split
+      Holding(Perturb(south, 1.0, 0.02), {2, 4}),
+      Holding(Perturb(east, 1.0, 0.02), {6, 9}),      // markers of two true walls: mixed
+      Holding(Perturb(east, 1.0, 0.02), {42}),        // no labelled marker: unlabelled
+  };
+  const std::vector<int> mapped = {1, 2, 3, 4, 5, 6, 7, 9, 42};  // 8 and 10 not mapped
+  const WallMetrics m = AssociateWallsByMarkers(truth, estimate, mapped);
+  EXPECT_TRUE(m.by_markers);
+  EXPECT_EQ(m.reference_walls, 4u);  // the labelled walls only
+  EXPECT_EQ(m.reached_walls, 3u);    // office/north's only marker was not mapped
+  EXPECT_EQ(m.estimated_walls, 5u);
+  EXPECT_EQ(m.split_walls, 1u);
+  EXPECT_EQ(m.mixed_walls, 1u);
+  EXPECT_EQ(m.unlabelled_walls, 1u);
+  ASSERT_EQ(m.matched.size(), 2u);
+  EXPECT_EQ(m.matched[0].reference_id, "corridor/south");  // in the truth's order
+  EXPECT_EQ(m.matched[1].reference_id, "corridor/north");
+  EXPECT_EQ(m.matched[1].estimate_id, "est:corridor/north");
+  EXPECT_NEAR(m.matched[1].angle_deg, 12.0, 1e-9);  // the one with most of its markers, however far
+  EXPECT_NEAR(m.matched[1].offset_m, 0.5 * std::cos(12.0 * M_PI / 180.0), 1e-12);
+  EXPECT_NEAR(*m.precision, 2.0 / 5.0, 1e-12);
+  EXPECT_NEAR(*m.recall, 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(*m.recall_labelled, 2.0 / 4.0, 1e-12);
+  EXPECT_NEAR(*m.median_angle_deg, 6.5, 1e-9);
+  // nothing mapped: no recall to give
+  const WallMetrics empty = AssociateWallsByMarkers(truth, {}, {});
+  EXPECT_FALSE(empty.recall.has_value());
+  EXPECT_NEAR(*empty.recall_labelled, 0.0, 1e-12);
+  EXPECT_FALSE(empty.precision.has_value());
 }
 
 TEST(WallMetrics, NothingToMatchIsReportedAsAbsent) {

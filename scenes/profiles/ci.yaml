@@ -44,13 +44,17 @@ scenes:
   # the door, 15 s), seq05 0.96-1.06 / 0.97-1.06, seq06 1.03-1.32 / 1.04-1.32 (a map
   # 15 % too large).
   # 0.141 m 99.7 % | semantic 0.116 m (-18 %, 99.7 %), walls 0.8 deg / 4.8 cm (started from
-  # two views of its ambiguous markers; 0.138 m 91.9 % and 0.132 m before)
+  # two views of its ambiguous markers; 0.138 m 91.9 % and 0.132 m before). Second machine,
+  # a room's markers joining its wall up to 0.5 m off (WallOptions::room_max_offset_m):
+  # semantic 0.116 m (-18 %), its eight markers one wall (three walls, 3 and 21 cm apart,
+  # before), 2.2 deg / 6.5 cm
   - name: marker_wall_small
     fps: 15
     gates:
       baseline: {ate_rmse_m: 0.25, tracked_min: 0.95, scale_p5_min: 0.70, scale_p95_max: 1.25}
       semantic: {ate_rmse_m: 0.22, tracked_min: 0.95, vs_baseline: 0.05, wall_angle_median_deg: 3.0,
-                 wall_offset_median_m: 0.08, scale_p5_min: 0.70, scale_p95_max: 1.25}
+                 wall_offset_median_m: 0.08, wall_recall_min: 1.0, wall_precision_min: 1.0,
+                 scale_p5_min: 0.70, scale_p95_max: 1.25}
   # 0.076 m 95.0 % | semantic 0.079 m (+4 %), 3 walls 3.1 deg / 2.9 cm, the corridor's
   # centre 4.6 cm | walls only 0.064 m (-16 %) | the paper's factors only 0.064 m (-16 %) |
   # + point-on-wall 0.051 m (-32 %), walls 6.1 deg / 4.2 cm. On the second machine:
@@ -58,26 +62,32 @@ scenes:
   # 36 s on 7 points where the baseline loses and resumes), 3 walls 0.38 deg / 2.2 cm
   # (through the poses' alignment; the ATE's made it 3.9 deg), centre 3.3 cm | walls only
   # 0.111 m (+48 %) | the paper's factors 0.108 m (+42 %) | + point-on-wall 0.079 m,
-  # walls 0.36 deg / 5.3 cm
+  # walls 0.36 deg / 5.3 cm. With room_max_offset_m: semantic 0.103 m (+37 %), walls only
+  # and the paper's factors 0.109 m (+46 %), + point-on-wall 0.079 m; 3 walls of the 3
+  # labelled ones reached (4 labelled: office/north's marker is not mapped), none split
   - name: corridor_small
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs, point_plane]
     gates:
       baseline: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15}
       semantic: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15, vs_baseline: 0.45, wall_angle_median_deg: 1.5,
-                 wall_offset_median_m: 0.05, wall_recall_min: 0.375, wall_precision_min: 1.0,
+                 wall_offset_median_m: 0.05, wall_recall_min: 1.0, wall_precision_min: 1.0,
                  room_recall_min: 1.0, room_centre_median_m: 0.07}
-      walls: {ate_rmse_m: 0.15, vs_baseline: 0.60, wall_recall_min: 0.375, wall_precision_min: 1.0}
+      walls: {ate_rmse_m: 0.15, vs_baseline: 0.60, wall_recall_min: 1.0, wall_precision_min: 1.0}
       rooms_eqs: {ate_rmse_m: 0.15, vs_baseline: 0.55, room_recall_min: 1.0, room_centre_median_m: 0.05}
       point_plane: {ate_rmse_m: 0.15, wall_angle_median_deg: 1.5, wall_offset_median_m: 0.08,
-                    wall_recall_min: 0.375, wall_precision_min: 1.0}
-  # 0.165 m 91.7 % | semantic 0.100 m (-39 %), 2 of 10 walls (9.2 deg / 10 cm), 1 of 2 rooms
+                    wall_recall_min: 1.0, wall_precision_min: 1.0}
+  # 0.165 m 91.7 % | semantic 0.100 m (-39 %), 2 of 10 walls (9.2 deg / 10 cm), 1 of 2 rooms.
+  # Second machine: 0.213 m | semantic 0.151 m (-29 %), the 3 labelled walls reached found
+  # (0.47 deg / 4.1 cm), and a split: the landing's two markers (no room) on one wall, one
+  # of them 50 deg off
   - name: seq01
     fps: 15
     end: 40
     gates:
       baseline: {ate_rmse_m: 0.30, tracked_min: 0.85, scale_p5_min: 0.85, scale_p95_max: 1.15}
-      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 0.2, room_recall_min: 0.5,
+      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 1.0, wall_precision_min: 0.7,
+                 room_recall_min: 0.5,
                  scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.082 m 78.7 % | semantic 0.068 m (-17 %), 2 of 10 walls (7.9 deg / 9 cm), 1 of 2 rooms
   - name: seq02
@@ -96,13 +106,15 @@ scenes:
       semantic: {ate_rmse_m: 1.0, tracked_min: 0.3, vs_baseline: 0.25, scale_p5_min: 0.30}
   # 0.410 m 30.0 % (lost at the first door for good) | semantic 0.370 m 30.3 % (-6 %, 96 %),
   # no wall within the match bounds, 1 of 2 rooms, centre 23 cm | walls only 0.722 m
-  # (+69 %) | the paper's factors only 0.722 m (+69 %)
+  # (+69 %) | the paper's factors only 0.722 m (+69 %). Second machine: 0.654 m | semantic
+  # 0.836 m (+15 %), its 3 walls the 3 labelled ones reached, 7.5 deg / 1.0 m off (a map
+  # drifted; walls are paired with the truth by their markers)
   - name: seq04
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs]
     gates:
       baseline: {ate_rmse_m: 1.0, tracked_min: 0.25, scale_p5_min: 0.12}
-      semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, room_recall_min: 0.5,
+      semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, wall_recall_min: 1.0, room_recall_min: 0.5,
                  room_centre_median_m: 0.30, scale_p5_min: 0.30}
       walls: {ate_rmse_m: 1.5, tracked_min: 0.25}
       rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 0.5, room_centre_median_m: 0.2}

@@ -30,10 +30,10 @@ scenes:
         tracked_min: 0.95
         wall_angle_median_deg: 1.0
         wall_offset_median_m: 0.03
-        wall_recall_min: 1.0
+        wall_labelled_recall_min: 1.0
         wall_precision_min: 1.0
         room_centre_median_m: 0.10
-        room_recall_min: 1.0
+        room_labelled_recall_min: 1.0
         room_precision_min: 1.0
   - name: seq02
     gates:
@@ -51,10 +51,10 @@ scenes:
         tracked_min: 0.95
         wall_angle_median_deg: 1.0
         wall_offset_median_m: 0.03
-        wall_recall_min: 1.0
+        wall_labelled_recall_min: 1.0
         wall_precision_min: 1.0
         room_centre_median_m: 0.10
-        room_recall_min: 1.0
+        room_labelled_recall_min: 1.0
         room_precision_min: 1.0
   - name: seq05
     gates:
