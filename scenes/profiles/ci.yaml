@@ -87,7 +87,7 @@ scenes:
     gates:
       baseline: {ate_rmse_m: 0.30, tracked_min: 0.85, scale_p5_min: 0.85, scale_p95_max: 1.15}
       semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 1.0, wall_precision_min: 0.7,
-                 room_recall_min: 0.5,
+                 room_recall_min: 1.0,
                  scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.082 m 78.7 % | semantic 0.068 m (-17 %), 2 of 10 walls (7.9 deg / 9 cm), 1 of 2 rooms
   - name: seq02
@@ -95,7 +95,7 @@ scenes:
     end: 40
     gates:
       baseline: {ate_rmse_m: 0.20, tracked_min: 0.70, scale_p5_min: 0.65, scale_p95_max: 1.15}
-      semantic: {ate_rmse_m: 0.17, tracked_min: 0.70, vs_baseline: 0.10, room_recall_min: 0.5, scale_p5_min: 0.65,
+      semantic: {ate_rmse_m: 0.17, tracked_min: 0.70, vs_baseline: 0.10, room_recall_min: 1.0, scale_p5_min: 0.65,
                  scale_p95_max: 1.15}
   # 0.474 m 39.4 % (lost in the first room) | semantic 0.474 m (+0 %: no wall formed)
   - name: seq03
@@ -114,10 +114,10 @@ scenes:
     variants: [baseline, semantic, walls, rooms_eqs]
     gates:
       baseline: {ate_rmse_m: 1.0, tracked_min: 0.25, scale_p5_min: 0.12}
-      semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, wall_recall_min: 1.0, room_recall_min: 0.5,
+      semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, wall_recall_min: 1.0, room_recall_min: 1.0,
                  room_centre_median_m: 0.30, scale_p5_min: 0.30}
       walls: {ate_rmse_m: 1.5, tracked_min: 0.25}
-      rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 0.5, room_centre_median_m: 0.2}
+      rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 1.0, room_centre_median_m: 0.2}
   # 0.078 m 50.7 % (lost at 12 s facing a wall close up, at the end of the first aisle) |
   # semantic 0.080 m (+3 %)
   - name: seq05
