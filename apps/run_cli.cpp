@@ -74,6 +74,9 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--room-structure-sigma", a->options.slam.room_layer.sigma_structure_deg,
                   "semantic mode: sigma of the parallel/perpendicular wall factors, degrees")
       ->capture_default_str();
+  cmd->add_option("--single-view-min-side", a->options.slam.single_view_min_side_px,
+                  "a marker's pose from one unambiguous view only when it is at least this large, pixels (0: any)")
+      ->capture_default_str();
   cmd->add_flag("--point-plane", [a](int64_t) { a->options.slam.walls.point_on_wall = true; },
                "semantic mode: also tie the map points on a wall to its plane (point-on-wall factors; ablation)");
   cmd->add_flag("--quiet,-q", a->options.quiet, "no progress line");

@@ -92,6 +92,7 @@ void SlamOptions::Check() const {
   if (!(max_speed_mps > 0.0) || !(max_turn_dps > 0.0)) throw InputError("max_speed_mps and max_turn_dps must be > 0");
   if (!(short_loss_s >= 0.0)) throw InputError("short_loss_s must be >= 0");
   if (!(scale_min_parallax_deg > 0.0)) throw InputError("scale_min_parallax_deg must be > 0");
+  if (!(single_view_min_side_px >= 0.0)) throw InputError("single_view_min_side_px must be >= 0");
   if (!(marker_views_max_error_px > 0.0)) throw InputError("marker_views_max_error_px must be > 0");
   if (ambiguous_marker_views < 2 || ambiguous_marker_max_points < 0) {
     throw InputError("ambiguous_marker_views must be >= 2, ambiguous_marker_max_points >= 0");
@@ -1261,7 +1262,7 @@ struct System::Impl {
     for (size_t i = 0; i < mm->observations.size(); ++i) {
       const auto& o = mm->observations[i];
       const auto& m = map.keyframe(o.keyframe).features.markers[static_cast<size_t>(o.index)];
-      if (m.Ratio() >= opt.markers.min_ratio && m.side_px > best_side) {
+      if (m.Ratio() >= opt.markers.min_ratio && m.side_px >= opt.single_view_min_side_px && m.side_px > best_side) {
         best_side = m.side_px;
         best = static_cast<int>(i);
       }

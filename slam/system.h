@@ -49,6 +49,15 @@ struct SlamOptions {
   double init_min_marker_side_px = 45.0;
   double init_fallback_marker_side_px = 30.0;
   double init_max_wait_s = std::numeric_limits<double>::infinity();
+  // A marker's pose is taken from one unambiguous view only when that view is at least
+  // this large; a smaller one waits for a larger view or for the views that resolve it
+  // (TryInitMarker). The IPPE error ratio of a small marker is a ratio of two noise-level
+  // errors: seq04's marker straight ahead through the first door, mapped from one 16 px
+  // view (ratio 6.4, 6.5 m away), was 27 deg off in the baseline's map and 49 deg in the
+  // semantic one's (the first 60 s, 4 spp); from 20 px on the largest marker errors there
+  // were 8 and 13 deg. ci suite: only seq04 moved, baseline 0.654 -> 0.559 m, semantic
+  // 0.836 -> 0.520 m (+15 % -> -7 % against the baseline).
+  double single_view_min_side_px = 20.0;
   int reset_max_keyframes = 3;       // lost with a map this small: start over
   // Without an unambiguous marker, start from two views of two or more ambiguous ones
   // (System::Impl::InitialiseFromMarkerViews) whose corners they explain to this error.
