@@ -133,8 +133,9 @@ WallMetrics AssociateWallsByMarkers(const std::vector<WallPlane>& truth_in, cons
     } else if (walls_held > 1) {
       ++m.mixed_walls;
     } else {
-      home[e] = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
-      held[e] = *std::max_element(count.begin(), count.end());
+      const auto top = std::max_element(count.begin(), count.end());
+      home[e] = static_cast<int>(top - count.begin());
+      held[e] = *top;
     }
   }
   for (size_t t = 0; t < truth.size(); ++t) {

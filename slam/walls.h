@@ -23,12 +23,12 @@ namespace mhslam::slam {
 struct WallOptions {
   double max_angle_deg = 10.0;   // a marker's normal vs the wall's
   double max_offset_m = 0.10;    // a marker's centre vs the wall's plane
-  double max_gap_m = 4.0;        // without a dictionary: nearest marker of the wall
+  double max_gap_m = 4.0;        // outside the dictionary's rooms: nearest marker of the wall
   // A room of the dictionary has one wall a side (a corridor two, a room four), so a
-  // marker of the room joins the wall it faces the way of up to this far from its
-  // plane (markers in none of its rooms: max_offset_m and max_gap_m): the map drifts along a wall (marker_wall_small: one 7 m wall of 8 markers
-  // mapped as three, 3 and 21 cm apart), and the marker-to-wall factors then pull the
-  // markers back into one plane.
+  // marker of the room joins the wall it faces the way of up to this far from its plane
+  // (markers in none of its rooms: max_offset_m and max_gap_m): the map drifts along a
+  // wall (marker_wall_small: one 7 m wall of 8 markers mapped as three, 3 and 21 cm
+  // apart), and the marker-to-wall factors then pull the markers back into one plane.
   double room_max_offset_m = 0.5;
   // The marker-to-wall factor's standard deviations: the marker's normal vs the wall's
   // (radians of the tangent components) and its centre's distance to the plane.
