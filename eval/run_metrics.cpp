@@ -245,7 +245,6 @@ const WallPlane* FindWall(const std::vector<WallPlane>& walls, const std::string
   return w == walls.end() ? nullptr : &*w;
 }
 
-// est_walls: the map's walls in the reference frame.
 // Whether a room of the truth has two opposite walls that each hold a mapped marker.
 bool RoomReached(const GtRoom& room, const GtMap& truth, const std::vector<int>& mapped) {
   std::vector<Eigen::Vector3d> reached;  // the normals of its walls with a mapped marker
@@ -265,13 +264,12 @@ bool RoomReached(const GtRoom& room, const GtMap& truth, const std::vector<int>&
   return false;
 }
 
+// est_walls: the map's walls in the reference frame; mapped: the ids of its markers.
 RoomMetrics TruthRoomErrors(const SlamMap& map, const std::vector<WallPlane>& est_walls, const GtMap& truth,
-                            const Sim3& S) {
+                            const std::vector<int>& mapped, const Sim3& S) {
   RoomMetrics r;
   r.reference_rooms = truth.rooms.size();
   r.estimated_rooms = map.rooms.size();
-  std::vector<int> mapped;
-  for (const SlamMapMarker& e : map.markers) mapped.push_back(e.id);
   r.reached_rooms = static_cast<size_t>(
       std::count_if(truth.rooms.begin(), truth.rooms.end(), [&](const GtRoom& g) { return RoomReached(g, truth, mapped); }));
   for (const SlamMapRoom& e : map.rooms) {
@@ -441,13 +439,16 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
   const bool have_gt_map = !gt_map_path.empty() && fs::is_regular_file(gt_map_path);
   if (fs::is_regular_file(map_path) && aligned) {
     const SlamMap map = ReadSlamMap(map_path);
+    std::optional<GtMap> truth;
+    if (have_gt_map) truth = ReadGtMap(gt_map_path);
+    std::vector<int> mapped;  // the ids of the markers the map has
+    for (const SlamMapMarker& e : map.markers) mapped.push_back(e.id);
     std::vector<double> pos, ang;
-    if (have_gt_map) {
-      const GtMap truth = ReadGtMap(gt_map_path);
-      m.gt_markers = truth.markers.size();
+    if (truth) {
+      m.gt_markers = truth->markers.size();
       for (const SlamMapMarker& e : map.markers) {
-        const auto t = std::find_if(truth.markers.begin(), truth.markers.end(), [&](const GtMarker& g) { return g.id == e.id; });
-        if (t == truth.markers.end()) {
+        const auto t = std::find_if(truth->markers.begin(), truth->markers.end(), [&](const GtMarker& g) { return g.id == e.id; });
+        if (t == truth->markers.end()) {
           m.notes.push_back("marker " + std::to_string(e.id) + " is mapped but not in gt_map.yaml");
           continue;
         }
@@ -476,11 +477,7 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
       est_walls.push_back(a);
     }
     if (!map.walls.empty()) {
-      if (have_gt_map) {
-        std::vector<int> mapped;
-        for (const SlamMapMarker& e : map.markers) mapped.push_back(e.id);
-        m.walls_truth = AssociateWallsByMarkers(GtWallPlanes(ReadGtMap(gt_map_path)), est_walls, mapped);
-      }
+      if (truth) m.walls_truth = AssociateWallsByMarkers(GtWallPlanes(*truth), est_walls, mapped);
       const std::string lidar =
           !options.reference_cloud.empty() ? options.reference_cloud
           : seq_dir.empty()                ? std::string()
@@ -501,7 +498,7 @@ RunMetrics EvaluateRun(const std::string& seq_dir, const std::string& run_dir, c
       m.notes.push_back("the map has no walls (baseline mode): no wall comparison");
     }
     m.map_rooms = map.rooms.size();
-    if (have_gt_map && !map.rooms.empty()) m.rooms_truth = TruthRoomErrors(map, est_walls, ReadGtMap(gt_map_path), S);
+    if (truth && !map.rooms.empty()) m.rooms_truth = TruthRoomErrors(map, est_walls, *truth, mapped, S);
   } else if (!aligned) {
     m.notes.push_back("no trajectory alignment: the map is not compared");
   }
