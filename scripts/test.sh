@@ -8,6 +8,11 @@
 #   scripts/test.sh --no-suite        tests only
 # Compiles go through ccache when it is there (install-deps installs it): a checkout in
 # another folder reuses the objects (CCACHE_BASEDIR), so CI rebuilds only what changed.
+# Rendered test and suite sequences are kept the same way, in $MHSLAM_CACHE (default
+# ~/.cache/mhslam), one folder per build kind: a render is reused only when its key
+# (scene text, options, a hash of the renderer's sources, compiler and libraries) is
+# the same, so a changed renderer renders anew. MHSLAM_CACHE="$PWD/build/cache" keeps
+# them in the checkout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,7 +27,7 @@ for arg in "$@"; do
                 suite=0 ;;
     --quick) quick=1 ;;
     --no-suite) suite=0 ;;
-    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "test.sh: unknown argument '$arg'" >&2; exit 2 ;;
   esac
 done
@@ -35,6 +40,9 @@ if command -v ccache >/dev/null; then
 fi
 cmake -S . -B "$build_dir" "${cmake_args[@]}" -DPython3_EXECUTABLE=/usr/bin/python3 --no-warn-unused-cli >/dev/null
 cmake --build "$build_dir" -j"$jobs"
+cache="${MHSLAM_CACHE:-${XDG_CACHE_HOME:-${HOME:-/tmp}/.cache}/mhslam}/$build_dir"
+mkdir -p "$cache"
+export MHSLAM_TEST_CACHE="$cache/test_cache"
 status=0
 if [ "$build_dir" = build-sanitize ]; then
   # Leaks inside system libraries (OSMesa keeps its dispatch tables) are theirs, not ours.
@@ -52,6 +60,6 @@ if [ "$suite" = 1 ]; then
   # Rendered sequences are cached beside the tests' (the seq04 cut is shared with
   # suite_test); exit status 3 names every gate that failed.
   "$build_dir/apps/mhslam" suite --profile ci -o "$build_dir/suite-ci" \
-    --cache "$build_dir/test_cache/suite_sequences" --jobs "$jobs" || status=$?
+    --cache "$MHSLAM_TEST_CACHE/suite_sequences" --jobs "$jobs" || status=$?
 fi
 exit "$status"

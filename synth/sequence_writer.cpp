@@ -10,7 +10,9 @@
 #include <mutex>
 #include <thread>
 
+#include <embree3/rtcore_config.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/version.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <yaml-cpp/yaml.h>
 
@@ -23,6 +25,7 @@
 #include "synth/lidar.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
+#include "synth/source_fingerprint.h"
 
 namespace mhslam::synth {
 namespace fs = std::filesystem;
@@ -40,6 +43,12 @@ std::string Hex(uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(v));
   return buf;
+}
+
+// What drew the images besides the scene: the hash of synth/ and core/ with the compiler
+// and build type, and the versions of Embree and OpenCV (resampling, PNG encoding).
+std::string RendererBuild() {
+  return std::string("sources ") + MHSLAM_RENDERER_SOURCES + " embree " + RTC_VERSION_STRING + " opencv " + CV_VERSION;
 }
 
 void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
@@ -197,13 +206,14 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   if (o.frames) n_frames = std::min(n_frames, *o.frames);
   if (n_frames < 1) throw InputError("--frames must be at least 1");
 
-  // The reuse key: everything that changes the output.
+  // The reuse key: everything that changes the output, the renderer's own sources and
+  // the libraries that draw and encode included.
   std::string key_text = scene_text + "\n#overrides " + std::to_string(scene.sensor.grey) + " " + std::to_string(o.bag) +
                          (o.bag && o.bag_compression != "none" ? o.bag_compression : "") + " " +
                          std::to_string(scene.render.spp) + " " +
                          std::to_string(scene.render.seed) + " " + std::to_string(fps) + " " +
                          std::to_string(o.start_s) + " " + std::to_string(end) + " " + std::to_string(n_frames) + " " +
-                         kRendererVersion;
+                         kRendererVersion + " " + RendererBuild();
   const std::string key = Hex(Fnv1a(key_text));
   RenderSummary summary;
   const fs::path out_dir(o.out_dir);
@@ -297,6 +307,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   j["scene_file"] = scene.source;
   j["scene_hash"] = Hex(Fnv1a(scene_text));
   j["renderer_version"] = kRendererVersion;
+  j["renderer_build"] = RendererBuild();
   j["seed"] = scene.render.seed;
   j["spp"] = scene.render.spp;
   j["fps"] = fps;

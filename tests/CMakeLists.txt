@@ -7,6 +7,10 @@ target_compile_definitions(mhslam_testing PUBLIC
   MHSLAM_TESTDATA_DIR="${MHSLAM_TESTDATA_DIR}"
   MHSLAM_CLI="$<TARGET_FILE:mhslam>"
   MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Rendered sequences the tests share, in the build tree unless $MHSLAM_TEST_CACHE names
+# another folder (scripts/test.sh keeps them across checkouts; the reuse key holds the
+# renderer's sources, so a stale one is never taken).
+target_compile_definitions(mhslam_testing PRIVATE MHSLAM_TEST_CACHE_DEFAULT="${CMAKE_BINARY_DIR}/test_cache")
 
 # ... and for tests that need a rendered sequence folder
 add_library(mhslam_testing_synth STATIC testing_synth.cpp)
@@ -42,12 +46,11 @@ mhslam_test(slam_map_io_test mhslam_testing_synth mhslam_slam mhslam_synth)
 add_dependencies(slam_map_io_test mhslam)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)
-# The SLAM run tests share one rendered sequence cached in the build tree (rendered by
+# The SLAM run tests share one rendered sequence cached (TestCacheDir; rendered by
 # the first test process, reused by the others: the lock keeps them from racing).
 add_executable(slam_system_test slam_system_test.cpp)
 target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_testing_synth mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
                       Ceres::ceres nlohmann_json::nlohmann_json mhslam_warnings)
-target_compile_definitions(slam_system_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(slam_system_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_marker_wall)
 add_dependencies(slam_system_test mhslam)
 
@@ -55,14 +58,12 @@ add_dependencies(slam_system_test mhslam)
 add_executable(slam_inputs_test slam_inputs_test.cpp)
 target_link_libraries(slam_inputs_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
                       opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json mhslam_warnings)
-target_compile_definitions(slam_inputs_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(slam_inputs_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_inputs)
 
 # `mhslam eval SEQ OUT` on runs made from the truth with known errors (cached render).
 add_executable(eval_run_test eval_run_test.cpp)
 target_link_libraries(eval_run_test PRIVATE mhslam_testing mhslam_synth GTest::gtest_main mhslam_eval opencv_imgcodecs
                       nlohmann_json::nlohmann_json mhslam_warnings)
-target_compile_definitions(eval_run_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(eval_run_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_eval)
 add_dependencies(eval_run_test mhslam)
 
@@ -71,7 +72,6 @@ add_dependencies(eval_run_test mhslam)
 add_executable(suite_test suite_test.cpp)
 target_link_libraries(suite_test PRIVATE mhslam_testing mhslam_suite GTest::gtest_main nlohmann_json::nlohmann_json
                       mhslam_warnings)
-target_compile_definitions(suite_test PRIVATE MHSLAM_TEST_CACHE="${CMAKE_BINARY_DIR}/test_cache")
 gtest_discover_tests(suite_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 add_dependencies(suite_test mhslam)
 

@@ -130,6 +130,17 @@ TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
   // the same scene and flags again: reused
   ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0);
   EXPECT_THAT(err, HasSubstr("up to date"));
+  // the key names what drew the frames; a folder another renderer build drew (its key
+  // differs) is drawn anew, not taken
+  nlohmann::json render;
+  std::ifstream(out + "/render.json") >> render;
+  EXPECT_THAT(render.value("renderer_build", ""), ::testing::MatchesRegex("sources [0-9a-f]{16} embree 3\\..* opencv 4\\..*"));
+  render["key"] = "0000000000000000";
+  std::ofstream(out + "/render.json") << render.dump();
+  ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0);
+  EXPECT_THAT(err, ::testing::Not(HasSubstr("up to date")));
+  std::ifstream(out + "/render.json") >> render;
+  EXPECT_NE(render.value("key", ""), "0000000000000000");
   // a bad scene: exit status 2, named
   const std::string bad = tmp.Write("bad.yaml", "name: x\nspaces: []\ntrajectory: {waypoints: [[0, 0]]}\n");
   EXPECT_EQ(RunCli("render " + Quoted(bad) + " -o " + Quoted(tmp.File("bad_out")), &stdout_text, &err), 2);

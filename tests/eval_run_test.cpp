@@ -37,7 +37,7 @@ class EvalRun : public ::testing::Test {
     const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
-    o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_eval_30";
+    o.out_dir = mhslam::testing::TestCacheDir() + "/corridor_small_eval_30";
     o.frames = 30;
     o.spp = 1;
     o.quiet = true;

@@ -39,7 +39,7 @@ class Inputs : public ::testing::Test {
     const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
-    o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/marker_wall_small_1spp_inputs";
+    o.out_dir = mhslam::testing::TestCacheDir() + "/marker_wall_small_1spp_inputs";
     o.frames = kFrames;
     o.spp = 1;
     o.bag = true;

@@ -402,7 +402,7 @@ class SlamRun : public ::testing::Test {
     const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
-    o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/marker_wall_small_1spp";
+    o.out_dir = mhslam::testing::TestCacheDir() + "/marker_wall_small_1spp";
     o.spp = 1;
     o.quiet = true;
     synth::RenderSequence(synth::ParseScene(text, scene_path), text, o);
@@ -475,7 +475,7 @@ trajectory:
   waypoints: [[1.0, 2.4], [7.0, 2.4]]
 )";
   synth::RenderSequenceOptions ro;
-  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/blank_marker_wall_15fps_1spp_s3";
+  ro.out_dir = mhslam::testing::TestCacheDir() + "/blank_marker_wall_15fps_1spp_s3";
   ro.fps = 15;
   ro.spp = 1;
   ro.seed = 3;
@@ -556,7 +556,7 @@ std::string Corridor(double end_s = 0.0, int fps = 0) {
   const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
   const std::string text = ReadFile(scene_path);
   synth::RenderSequenceOptions o;
-  o.out_dir = std::string(MHSLAM_TEST_CACHE) + "/corridor_small_" + (fps > 0 ? std::to_string(fps) + "fps_" : "") +
+  o.out_dir = mhslam::testing::TestCacheDir() + "/corridor_small_" + (fps > 0 ? std::to_string(fps) + "fps_" : "") +
               "1spp" + (end_s > 0 ? "_cut" : "");
   o.spp = 1;
   if (end_s > 0) o.end_s = end_s;
@@ -769,7 +769,7 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
 TEST_F(SlamRun, KeypointLoopsAreVerifiedOnlyAtRevisits) {
   const std::string text = testing::kRevisitCorridorScene;
   synth::RenderSequenceOptions ro;
-  ro.out_dir = std::string(MHSLAM_TEST_CACHE) + "/revisit_corridor_15fps_1spp";
+  ro.out_dir = mhslam::testing::TestCacheDir() + "/revisit_corridor_15fps_1spp";
   ro.fps = 15;
   ro.spp = 1;
   ro.quiet = true;

@@ -423,7 +423,7 @@ TEST(SuiteEndToEnd, DirectRunAndEmittedJobsMergedGiveTheSameTable) {
 TEST(SuiteEndToEnd, DisablingTheRoomFactorTripsTheSeq04Gate) {
   TempDir tmp;
   std::string out, err;
-  const std::string cache = std::string(MHSLAM_TEST_CACHE) + "/suite_sequences";
+  const std::string cache = mhslam::testing::TestCacheDir() + "/suite_sequences";
   const int rc = RunCli("suite --profile ci --scenes seq04 --variants baseline semantic --variant-flags semantic=--no-rooms -o " +
                             Quoted(tmp.File("worse")) + " --cache " + Quoted(cache) + " --jobs 2 --no-plots -q",
                         &out, &err);

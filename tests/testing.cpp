@@ -26,6 +26,11 @@ bool RequireTestdata(const std::string& relative) {
   return false;
 }
 
+std::string TestCacheDir() {
+  const char* dir = std::getenv("MHSLAM_TEST_CACHE");
+  return dir && *dir ? std::string(dir) : std::string(MHSLAM_TEST_CACHE_DEFAULT);
+}
+
 TempDir::TempDir() {
   std::string templ = (std::filesystem::temp_directory_path() / "mhslam-test-XXXXXX").string();
   char* made = ::mkdtemp(templ.data());

@@ -18,6 +18,10 @@ std::string TestdataPath(const std::string& relative);
 // Fails the current test (with a clear message) when the shared data is absent.
 bool RequireTestdata(const std::string& relative);
 
+// The folder of rendered sequences the tests share: $MHSLAM_TEST_CACHE, else the build
+// tree's test_cache.
+std::string TestCacheDir();
+
 // A fresh, empty folder under the system temp dir, removed at destruction.
 class TempDir {
  public:
