@@ -30,3 +30,15 @@ target_link_libraries(mhslam_slam
   PUBLIC mhslam_core opencv_core
   PRIVATE yaml-cpp Ceres::ceres nlohmann_json::nlohmann_json Threads::Threads opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_features2d opencv_aruco opencv_videoio mhslam_warnings)
 target_link_libraries(mhslam_slam PRIVATE mhslam_rosbag roslz4 bz2)
+
+# Descriptor matching is popcounts: on x86-64 the slam library uses the POPCNT
+# instruction (every x86-64 CPU since 2008; System checks for it at start). Without the
+# flag, GCC calls libgcc for each popcount, ten times slower (slam/frame.h).
+option(MHSLAM_POPCNT "Build slam/ with -mpopcnt on x86-64" ON)
+if(MHSLAM_POPCNT AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-mpopcnt MHSLAM_HAVE_MPOPCNT)
+  if(MHSLAM_HAVE_MPOPCNT)
+    target_compile_options(mhslam_slam PRIVATE -mpopcnt)
+  endif()
+endif()

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/error.h"
+
 namespace mhslam::slam {
 
 ScalePyramid::ScalePyramid(int levels, double factor) {
@@ -44,6 +46,16 @@ void FeatureGrid::Query(const std::vector<Eigen::Vector2d>& points, double x, do
       }
     }
   }
+}
+
+void CheckCpuSupportsBuild() {
+#if defined(__POPCNT__) && (defined(__x86_64__) || defined(__i386__))
+  __builtin_cpu_init();
+  if (!__builtin_cpu_supports("popcnt")) {
+    throw InputError("this mhslam was built for CPUs with the POPCNT instruction, which this one lacks; "
+                     "configure with -DMHSLAM_POPCNT=OFF");
+  }
+#endif
 }
 
 }  // namespace mhslam::slam

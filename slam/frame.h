@@ -17,10 +17,26 @@ namespace mhslam::slam {
 
 using Descriptor = std::array<uint64_t, 4>;  // 256-bit ORB
 
-inline int HammingDistance(const Descriptor& a, const Descriptor& b) {
-  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) +
-         __builtin_popcountll(a[2] ^ b[2]) + __builtin_popcountll(a[3] ^ b[3]);
+// Set bits of a word, written out (SWAR) rather than as __builtin_popcountll: on an
+// x86-64 build without POPCNT the builtin is a call into libgcc, which took 42 % of a
+// run lost half the time (relocalisation matches every keypoint against every point).
+// GCC and Clang turn this form into the POPCNT instruction where it is enabled (slam/ is
+// built with -mpopcnt on x86-64: MHSLAM_POPCNT) and into 12 inline operations elsewhere,
+// so every translation unit has the same definition.
+inline int Popcount64(uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ULL);
+  x = (x & 0x3333333333333333ULL) + ((x >> 2) & 0x3333333333333333ULL);
+  x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0fULL;
+  return static_cast<int>((x * 0x0101010101010101ULL) >> 56);
 }
+
+inline int HammingDistance(const Descriptor& a, const Descriptor& b) {
+  return Popcount64(a[0] ^ b[0]) + Popcount64(a[1] ^ b[1]) + Popcount64(a[2] ^ b[2]) + Popcount64(a[3] ^ b[3]);
+}
+
+// Throws InputError when this build uses an instruction the CPU lacks (POPCNT with
+// MHSLAM_POPCNT), instead of dying of SIGILL in the first descriptor match.
+void CheckCpuSupportsBuild();
 
 // Pyramid scale per level (as the ORB extractor builds it): level l has
 // scale^l; a keypoint's measurement sigma is its level's scale in pixels.

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 #include <tuple>
+#include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
 
@@ -522,6 +523,9 @@ struct System::Impl {
     if (static_cast<int>(cands.size()) > opt.relocalisation_candidates) cands.resize(static_cast<size_t>(opt.relocalisation_candidates));
     const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
     int best_inliers = 0;
+    // A point's best two keypoints, found once: the candidates are neighbours and share
+    // most of their points.
+    std::unordered_map<int, BestTwo> best_of;
     for (const auto& [dist, k] : cands) {
       std::vector<cv::Point3f> obj;
       std::vector<cv::Point2f> img;
@@ -530,8 +534,11 @@ struct System::Impl {
       for (int p : map.keyframe(k).point_of) {
         if (p < 0 || map.point(p).bad) continue;
         const MapPoint& mp = map.point(p);
-        BestTwo b;
-        for (size_t i = 0; i < f.size(); ++i) b.Add(HammingDistance(mp.descriptor, f.descriptors[i]), static_cast<int>(i));
+        const auto [it, fresh] = best_of.try_emplace(p);
+        BestTwo& b = it->second;
+        if (fresh) {
+          for (size_t i = 0; i < f.size(); ++i) b.Add(HammingDistance(mp.descriptor, f.descriptors[i]), static_cast<int>(i));
+        }
         if (!b.Passes(50, 0.8) || taken[static_cast<size_t>(b.index)]) continue;
         const int best_i = b.index;
         taken[static_cast<size_t>(best_i)] = 1;
@@ -2104,6 +2111,7 @@ struct System::Impl {
 
 System::System(const CameraCalibration& calibration, const SlamOptions& options)
     : impl_(std::make_unique<Impl>(calibration, options)) {
+  CheckCpuSupportsBuild();
   options.Check();
   calibration.Check();
 }

@@ -1,8 +1,12 @@
 // ORB extraction against known image transforms: spread, determinism, and matches that
-// follow a known rotation and scale.
+// follow a known rotation and scale; the descriptors' Hamming distance.
+#include <bitset>
+#include <random>
+
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "slam/frame.h"
 #include "slam/orb_extractor.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
@@ -39,6 +43,24 @@ double ConsistentMatches(const OrbFeatures& a, const OrbFeatures& b, const cv::M
   }
   *count = used;
   return used ? static_cast<double>(good) / used : 0.0;
+}
+
+TEST(Orb, HammingDistanceCountsTheDifferingBits) {
+  std::mt19937_64 rng(5);
+  for (int n = 0; n < 2000; ++n) {
+    const uint64_t x = n == 0 ? 0 : n == 1 ? ~0ULL : n == 2 ? 1ULL << 63 : rng();
+    ASSERT_EQ(Popcount64(x), static_cast<int>(std::bitset<64>(x).count())) << x;
+  }
+  Descriptor a{}, b{};
+  EXPECT_EQ(HammingDistance(a, b), 0);
+  b = {~0ULL, ~0ULL, ~0ULL, ~0ULL};
+  EXPECT_EQ(HammingDistance(a, b), 256);
+  a = {rng(), rng(), rng(), rng()};
+  b = a;
+  b[1] ^= 1ULL << 7;
+  b[3] ^= 0xF0ULL;
+  EXPECT_EQ(HammingDistance(a, b), 5);
+  EXPECT_NO_THROW(CheckCpuSupportsBuild());  // the machine the tests run on runs this build
 }
 
 TEST(Orb, BudgetSpreadAndDeterminism) {
