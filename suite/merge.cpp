@@ -36,6 +36,27 @@ struct RunRecord {
   std::optional<Json> metrics;
 };
 
+// What the runs cover, for the index (a profile's description names what it asks for;
+// --seeds and --variants may ask less): "seeds 1-3; variants baseline, semantic".
+std::string RunSetText(const std::vector<RunRecord>& runs, const std::vector<std::string>& variants) {
+  std::set<int> seeds;
+  for (const RunRecord& r : runs) seeds.insert(r.seed);
+  std::string text = seeds.size() == 1 ? "seed " : "seeds ";
+  if (!seeds.empty()) {
+    const bool contiguous = *seeds.rbegin() - *seeds.begin() + 1 == static_cast<int>(seeds.size());
+    if (contiguous && seeds.size() > 1) {
+      text += std::to_string(*seeds.begin()) + "-" + std::to_string(*seeds.rbegin());
+    } else {
+      std::string list;
+      for (int seed : seeds) list += (list.empty() ? "" : ", ") + std::to_string(seed);
+      text += list;
+    }
+  }
+  text += "; variants ";
+  for (size_t i = 0; i < variants.size(); ++i) text += (i ? ", " : "") + variants[i];
+  return text;
+}
+
 struct Key {
   std::string scene, variant;
   bool operator<(const Key& o) const { return std::tie(scene, variant) < std::tie(o.scene, o.variant); }
@@ -644,7 +665,7 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
            (summary["commit_dirty"].get<bool>() ? " (with local changes)" : "") + ", " + summary["date"].get<std::string>() +
            ", " + machine["host"].get<std::string>() + " (" + std::to_string(machine["cpus"].get<unsigned>()) + " × " +
            machine["cpu"].get<std::string>() + ", " + machine["os"].get<std::string>() + "). " + std::to_string(runs.size()) +
-           " runs" + (outcome.failed ? ", " + std::to_string(outcome.failed) + " failed" : "") +
+           " runs (" + RunSetText(runs, variants) + ")" + (outcome.failed ? ", " + std::to_string(outcome.failed) + " failed" : "") +
            (missing.empty() ? "" : ", " + std::to_string(missing.size()) + " missing") + ". Gates: " +
            (outcome.gate_failures.empty() ? std::string("all ") + std::to_string(gates.size()) + " passed"
                                           : std::to_string(outcome.gate_failures.size()) + " of " +

@@ -246,6 +246,8 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % (100 %) | 0.190 | -5.0 % (100 %) |"));
   EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
   EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 4 of 7 failed."));
+  // what was run, beside the profile's description of what it asks for
+  EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("7 runs (seeds 1-2; variants baseline, semantic, walls)."));
 }
 
 // A map that shrank somewhere fails its scale gate even where its ATE passes; one run
