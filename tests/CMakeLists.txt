@@ -3,7 +3,7 @@ include(GoogleTest)
 # Shared helpers for tests: matchers and deterministic synthetic trajectories.
 add_library(mhslam_testing STATIC testing.cpp)
 target_link_libraries(mhslam_testing PUBLIC mhslam_core GTest::gtest GTest::gmock PRIVATE mhslam_warnings)
-target_compile_definitions(mhslam_testing PUBLIC
+target_compile_definitions(mhslam_testing PRIVATE
   MHSLAM_TESTDATA_DIR="${MHSLAM_TESTDATA_DIR}"
   MHSLAM_CLI="$<TARGET_FILE:mhslam>"
   MHSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -106,7 +106,7 @@ namespace {
 
 TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
   TempDir tmp;
-  const std::string scene = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+  const std::string scene = mhslam::testing::SourcePath("scenes/marker_wall_small.yaml");
   const std::string out = tmp.File("seq");
   std::string stdout_text, err;
   ASSERT_EQ(RunCli("render " + Quoted(scene) + " -o " + Quoted(out) + " --frames 6 --spp 1 -q", &stdout_text, &err), 0) << err;

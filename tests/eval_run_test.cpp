@@ -34,7 +34,7 @@ std::string Vec(const Eigen::Vector3d& v) {
 class EvalRun : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
+    const std::string scene_path = mhslam::testing::SourcePath("scenes/corridor_small.yaml");
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
     o.out_dir = mhslam::testing::TestCacheDir() + "/corridor_small_eval_30";
@@ -199,7 +199,7 @@ TEST_F(EvalRun, TableTwoBoldsTheLowerRmsePerSequence) {
   }
   // the plots of both runs (scripts/plot.py, Debian's matplotlib)
   const std::string plots = tmp_.File("plots");
-  const std::string cmd = "/usr/bin/python3 " + std::string(MHSLAM_SOURCE_DIR) + "/scripts/plot.py " + *seq_ + " " + a +
+  const std::string cmd = "/usr/bin/python3 " + mhslam::testing::SourcePath("scripts/plot.py") + " " + *seq_ + " " + a +
                           " " + b + " -o " + plots + " --dpi 80 > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   // the requested size (inches x dpi), and not blank

@@ -15,7 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(FuzzRegressions, EveryKeptInputIsReadOrRejectedCleanly) {
-  const fs::path root = fs::path(MHSLAM_SOURCE_DIR) / "tests" / "fuzz_regressions";
+  const fs::path root = fs::path(mhslam::testing::SourceDir()) / "tests" / "fuzz_regressions";
   size_t replayed = 0;
   for (const NamedTarget& t : Targets()) {
     const fs::path dir = root / t.name;

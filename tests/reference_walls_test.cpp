@@ -52,7 +52,7 @@ TEST(ReferenceWalls, RealRoomScan) {
 
 TEST(ReferenceWalls, RenderedLidarRecoversEveryTrueWall) {
   using namespace mhslam::synth;
-  const Scene scene = LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml");
+  const Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/corridor_small.yaml"));
   const SceneGeometry g = BuildGeometry(scene);
   const Motion motion(scene.trajectory);
   const Renderer renderer(scene, g);

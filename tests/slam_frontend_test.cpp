@@ -71,7 +71,7 @@ TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
 // a moving robot's markers the SLAM resolves over views, not a single frame).
 TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
   using namespace mhslam::synth;
-  Scene scene = LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml");
+  Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/marker_wall_small.yaml"));
   scene.sensor.motion_blur = false;
   scene.sensor.rolling_shutter = false;
   const SceneGeometry g = BuildGeometry(scene);

@@ -36,7 +36,7 @@ class Inputs : public ::testing::Test {
     tmp_ = new testing::TempDir();
     // Rendered once at 1 sample a pixel with its bag, cached across test processes
     // (the renderer reuses a folder whose scene, seed and options match).
-    const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+    const std::string scene_path = mhslam::testing::SourcePath("scenes/marker_wall_small.yaml");
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
     o.out_dir = mhslam::testing::TestCacheDir() + "/marker_wall_small_1spp_inputs";

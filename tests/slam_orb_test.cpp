@@ -18,7 +18,7 @@ namespace {
 
 cv::Mat RenderedFrame(const std::string& scene_name, double t) {
   using namespace mhslam::synth;
-  const Scene scene = LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/" + scene_name + ".yaml");
+  const Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/" + scene_name + ".yaml"));
   const SceneGeometry g = BuildGeometry(scene);
   const Motion motion(scene.trajectory);
   const Renderer renderer(scene, g);

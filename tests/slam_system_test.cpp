@@ -399,7 +399,7 @@ class SlamRun : public ::testing::Test {
     tmp_ = new testing::TempDir;
     // All 22 s of the marker wall at 1 sample a pixel, cached across test processes
     // (the renderer reuses a folder whose scene, seed and options match).
-    const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+    const std::string scene_path = mhslam::testing::SourcePath("scenes/marker_wall_small.yaml");
     const std::string text = ReadFile(scene_path);
     synth::RenderSequenceOptions o;
     o.out_dir = mhslam::testing::TestCacheDir() + "/marker_wall_small_1spp";
@@ -553,7 +553,7 @@ TEST_F(SlamRun, StartsFromTwoViewsOfAmbiguousMarkers) {
 // The corridor scene at 1 sample a pixel: all of it, or the first `end_s` seconds; at the
 // scene's 30 frames/s, or at `fps`.
 std::string Corridor(double end_s = 0.0, int fps = 0) {
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml";
+  const std::string scene_path = mhslam::testing::SourcePath("scenes/corridor_small.yaml");
   const std::string text = ReadFile(scene_path);
   synth::RenderSequenceOptions o;
   o.out_dir = mhslam::testing::TestCacheDir() + "/corridor_small_" + (fps > 0 ? std::to_string(fps) + "fps_" : "") +

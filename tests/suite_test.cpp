@@ -26,7 +26,7 @@ using testing::RunCli;
 using testing::TempDir;
 using Json = nlohmann::json;
 
-std::string SceneFile(const std::string& name) { return std::string(MHSLAM_SOURCE_DIR) + "/scenes/" + name + ".yaml"; }
+std::string SceneFile(const std::string& name) { return mhslam::testing::SourcePath("scenes/" + name + ".yaml"); }
 
 // A profile with two scenes (the small ones) and gates on each kind of figure.
 std::string TwoSceneProfile() {
@@ -74,7 +74,7 @@ TEST(SuiteProfile, ParsesScenesVariantsAndGates) {
 
 TEST(SuiteProfile, TheShippedProfilesParse) {
   for (const char* name : {"ci", "full"}) {
-    const Profile p = ReadProfile(ResolveProfilePath(name, MHSLAM_SOURCE_DIR));
+    const Profile p = ReadProfile(ResolveProfilePath(name, mhslam::testing::SourceDir()));
     EXPECT_EQ(p.name, name);
     // the six paper-analog scenes are in both
     for (const char* s : {"seq01", "seq02", "seq03", "seq04", "seq05", "seq06"}) EXPECT_TRUE(p.FindScene(s)) << name << " " << s;

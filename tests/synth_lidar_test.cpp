@@ -31,7 +31,7 @@ double DistanceToScene(const Scene& scene, const SceneGeometry& g, const Eigen::
 }
 
 TEST(SynthLidar, PointsLieOnTrueSurfacesAndWallPlanesAreRecovered) {
-  const Scene scene = LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml");
+  const Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/corridor_small.yaml"));
   const SceneGeometry g = BuildGeometry(scene);
   const Motion motion(scene.trajectory);
   const Renderer renderer(scene, g);

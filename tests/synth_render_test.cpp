@@ -60,7 +60,7 @@ bool FullyVisible(const Scene& scene, const Renderer& renderer, const MarkerGeom
   return (px[0] - px[1]).norm() >= min_side_px && (px[1] - px[2]).norm() >= min_side_px;
 }
 
-Scene LoadSmallScene() { return LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml"); }
+Scene LoadSmallScene() { return LoadScene(mhslam::testing::SourcePath("scenes/marker_wall_small.yaml")); }
 
 TEST(SynthRender, TrueCornersMatchArucoDetectionsWithoutNoise) {
   Scene scene = LoadSmallScene();

@@ -59,7 +59,7 @@ void ExpectSceneError(const std::string& text, const std::string& what, int line
 
 TEST(Scenes, EveryShippedSceneLoads) {
   int count = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(std::string(MHSLAM_SOURCE_DIR) + "/scenes")) {
+  for (const auto& entry : std::filesystem::directory_iterator(mhslam::testing::SourcePath("scenes"))) {
     if (entry.path().extension() != ".yaml") continue;
     SCOPED_TRACE(entry.path().string());
     const Scene scene = LoadScene(entry.path().string());
@@ -206,7 +206,7 @@ namespace mhslam::synth {
 namespace {
 
 Scene LoadPaperScene(const std::string& name) {
-  return LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+  return LoadScene(mhslam::testing::SourcePath("scenes/" + name + ".yaml"));
 }
 
 // Times (10 Hz) at which each marker is in view: all corners in the image, facing the

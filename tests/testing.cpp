@@ -17,6 +17,10 @@ std::string TestdataPath(const std::string& relative) {
   return std::string(MHSLAM_TESTDATA_DIR) + "/" + relative;
 }
 
+std::string SourceDir() { return MHSLAM_SOURCE_DIR; }
+
+std::string SourcePath(const std::string& relative) { return SourceDir() + "/" + relative; }
+
 bool RequireTestdata(const std::string& relative) {
   const std::string path = TestdataPath(relative);
   if (std::filesystem::exists(path)) return true;

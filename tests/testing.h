@@ -15,6 +15,12 @@ namespace mhslam::testing {
 
 // The shared reference data folder (../shared/testdata), fixed at configure time.
 std::string TestdataPath(const std::string& relative);
+// A path inside the source tree (scenes/, scripts/, tests/...), fixed at configure time.
+// The absolute paths live in testing.cpp alone, so a checkout elsewhere recompiles one
+// file, not every test (ccache keys hold the preprocessed text).
+std::string SourcePath(const std::string& relative);
+// The source tree's root.
+std::string SourceDir();
 // Fails the current test (with a clear message) when the shared data is absent.
 bool RequireTestdata(const std::string& relative);
 

@@ -30,7 +30,7 @@ trajectory:
 )";
 
 std::string RenderSmallSequence(const TempDir& tmp, int frames, bool bag, const std::string& bag_compression) {
-  const std::string scene_path = std::string(MHSLAM_SOURCE_DIR) + "/scenes/marker_wall_small.yaml";
+  const std::string scene_path = mhslam::testing::SourcePath("scenes/marker_wall_small.yaml");
   const std::string text = ReadFile(scene_path);
   synth::RenderSequenceOptions o;
   o.out_dir = tmp.File("seq");

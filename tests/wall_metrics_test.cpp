@@ -41,7 +41,7 @@ WallPlane Perturb(const WallPlane& w, double angle_deg, double offset) {
 }
 
 TEST(WallMetrics, ReportsAKnownPerturbationExactly) {
-  const synth::Scene scene = synth::LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml");
+  const synth::Scene scene = synth::LoadScene(mhslam::testing::SourcePath("scenes/corridor_small.yaml"));
   const auto reference = TrueWalls(synth::BuildGeometry(scene));
   std::vector<WallPlane> estimate;
   for (const auto& w : reference) estimate.push_back(Perturb(w, 2.0, 0.04));
@@ -80,7 +80,7 @@ WallPlane Holding(WallPlane w, std::vector<int> markers) {
 // corridor_small: markers 1 3 5 7 on corridor/north, 2 4 6 8 on corridor/south, 9 on
 // corridor/east, 10 on office/north; the other four walls carry none.
 TEST(WallMetrics, TheTruthAssociatesWallsByTheirMarkers) {
-  const synth::Scene scene = synth::LoadScene(std::string(MHSLAM_SOURCE_DIR) + "/scenes/corridor_small.yaml");
+  const synth::Scene scene = synth::LoadScene(mhslam::testing::SourcePath("scenes/corridor_small.yaml"));
   const auto truth = TrueWalls(synth::BuildGeometry(scene));
   const WallPlane& north = Named(truth, "corridor/north");
   const WallPlane& south = Named(truth, "corridor/south");
