@@ -10,6 +10,7 @@ add_library(mhslam_slam
   frontend.cpp
   map.cpp
   map_io.cpp
+  marker_consistency.cpp
   marker_detector.cpp
   optimizer.cpp
   orb_extractor.cpp

@@ -325,6 +325,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"state", TrackStateName(r.state)},
                       {"keyframe", r.keyframe},
                       {"relocalised", r.relocalised},
+                      {"relocalisation_undone", r.relocalisation_undone},
                       {"frame_to_frame", r.frame_to_frame},
                       {"backtracked", r.backtracked},
                       {"keypoints", r.keypoints},

@@ -15,6 +15,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/error.h"
+#include "slam/marker_consistency.h"
 #include "slam/rolling_shutter.h"
 #include "slam/se3.h"
 
@@ -125,6 +126,9 @@ void SlamOptions::Check() const {
   if (!(frame_to_frame_max_s >= 0.0) || frame_to_frame_min_inliers < 6 || !(frame_to_frame_radius_px > 0.0) ||
       !(frame_to_frame_keyframe_s >= 0.0) || !(frame_to_frame_centre_sigma_m > 0.0)) {
     throw InputError("frame_to_frame_max_s and _keyframe_s must be >= 0, _min_inliers >= 6, _radius_px and _centre_sigma_m > 0");
+  }
+  if (!(reloc_probation_s >= 0.0) || !(reloc_alias_radius_m >= 0.0)) {
+    throw InputError("reloc_probation_s and reloc_alias_radius_m must be >= 0");
   }
   if (!(backtrack_max_s >= 0.0) || !(backtrack_delay_s >= 0.0) || backtrack_min_inliers < 6) {
     throw InputError("backtrack_max_s and _delay_s must be >= 0, backtrack_min_inliers >= 6");
@@ -507,6 +511,76 @@ struct System::Impl {
     return inliers;
   }
 
+  // SlamOptions::reloc_probation_s: a relocalisation from keypoints not yet confirmed,
+  // and the pose tracking was lost from (restored if it is undone).
+  struct Probation {
+    size_t first_result;
+    double stamp;
+    Pose3 lost_T_c_w;
+    double lost_stamp;
+    std::vector<std::pair<int, int>> new_markers;  // (keyframe, marker index) of markers not mapped yet
+    std::vector<size_t> backtracked;               // results tracked backwards from it
+  };
+  std::optional<Probation> probation;
+  std::vector<Eigen::Vector3d> aliased_places;  // camera centres of relocalisations undone
+
+  bool Aliased(const Pose3& T_c_w) const {
+    const Eigen::Vector3d c = T_c_w.inverse().translation();
+    return std::any_of(aliased_places.begin(), aliased_places.end(),
+                       [&](const Eigen::Vector3d& a) { return (a - c).norm() < opt.reloc_alias_radius_m; });
+  }
+
+  // A frame tracked on probation at T_c_w: ends the probation when a mapped marker was
+  // tracked or the time is up, and returns true when the frame's markers contradict the
+  // pose (the relocalisation is then undone: its frames are reported lost).
+  bool ProbationFails(const FrameFeatures& f, const Pose3& T_c_w, int markers_used, double stamp) {
+    if (markers_used > 0) {
+      EndProbation();
+      return false;
+    }
+    if (!ProbationContradicted(f, T_c_w)) {
+      if (stamp - probation->stamp >= opt.reloc_probation_s) EndProbation();
+      return false;
+    }
+    UndoRelocalisation(T_c_w);
+    return true;
+  }
+
+  // Whether a frame seen on probation (tracked on, or backwards before it) at T_c_w has
+  // a marker where the map holds another. A mapped marker in view and not detected is not
+  // taken as a contradiction: a relocalisation a few decimetres and degrees off puts one in
+  // view that is not (revisit_corridor: undone, it lost 14 s of a right relocalisation).
+  bool ProbationContradicted(const FrameFeatures& f, const Pose3& T_c_w) const {
+    return !CheckMarkers(map, cam, f.markers, T_c_w).foreign.empty();
+  }
+
+  // The relocalisation on probation was wrong (a frame at T_c_w contradicts it): its
+  // frames are reported lost and tracking goes back to where it was lost.
+  void UndoRelocalisation(const Pose3& T_c_w) {
+    aliased_places.push_back(T_c_w.inverse().translation());
+    for (size_t i = probation->first_result; i < results.size(); ++i) {
+      results[i].state = TrackState::kLost;
+      results[i].reference_keyframe = -1;
+    }
+    for (size_t i : probation->backtracked) {
+      results[i].state = TrackState::kLost;
+      results[i].backtracked = false;
+      results[i].reference_keyframe = -1;
+    }
+    last_T_c_w = probation->lost_T_c_w;
+    last_tracked_stamp = probation->lost_stamp;
+    probation.reset();
+    pending_backtrack.reset();  // it would track backwards from the undone pose
+    velocity.reset();
+    state = TrackState::kLost;
+  }
+
+  // The relocalisation stands: the markers first seen on probation are mapped.
+  void EndProbation() {
+    for (const auto& [k, j] : probation->new_markers) ObserveMarker(k, j);
+    probation.reset();
+  }
+
   // Relocalisation from keypoints: the map points of the keyframes nearest the last
   // known position, matched by descriptor (ratio test), then PnP RANSAC and a
   // refinement. Returns the pose and the inlying points.
@@ -565,6 +639,7 @@ struct System::Impl {
       }
       const int n = OptimizePose(cam, &obs, &T);
       if (metric && (T.inverse().translation() - last_pos).norm() > reach) continue;
+      if (opt.reloc_probation_s > 0.0 && (Aliased(T) || !CheckMarkers(map, cam, f.markers, T).foreign.empty())) continue;
       if (n > best_inliers && n >= opt.min_inliers) {
         best_inliers = n;
         *T_out = T;
@@ -753,6 +828,11 @@ struct System::Impl {
     for (int p : map.keyframe(ref_kf).point_of) {
       if (p >= 0 && !map.point(p).bad) last_matches.push_back(p);
     }
+    // The frames before a relocalisation on probation show the same place: their markers
+    // may contradict it too.
+    const bool checked = probation && probation->first_result == b.resume_result;
+    std::optional<Pose3> contradicted;
+    std::vector<size_t> written;
     int prev_index = resume.index;
     for (auto it = b.frames.rbegin(); it != b.frames.rend(); ++it) {
       if (it->index != prev_index - 1) break;
@@ -768,6 +848,10 @@ struct System::Impl {
       backtracking = false;
       if (!ok || (r.markers_used == 0 && r.inliers < opt.backtrack_min_inliers)) break;
       T = Orthonormalised(T);
+      if (checked && r.markers_used == 0 && ProbationContradicted(f, T)) {
+        contradicted = T;
+        break;
+      }
       velocity = Orthonormalised(T * last_T_c_w.inverse());
       last_T_c_w = T;
       last_tracked_stamp = stamp;
@@ -776,6 +860,7 @@ struct System::Impl {
         if (p >= 0) last_matches.push_back(p);
       }
       FrameResult& out = results[it->result];
+      written.push_back(it->result);
       out.state = TrackState::kTracking;
       out.backtracked = true;
       out.matches = r.matches;
@@ -787,6 +872,11 @@ struct System::Impl {
     }
     std::tie(last_T_c_w, velocity, last_matches, last_tracked_stamp, ref_kf, local_kfs, local_points, local_kf_set,
              held_markers) = saved;
+    if (checked) probation->backtracked = std::move(written);
+    if (contradicted) {
+      results.back().relocalisation_undone = true;
+      UndoRelocalisation(*contradicted);
+    }
   }
 
   // Tracks a frame. The recent map (keypoints and the markers it holds) is tried
@@ -1524,17 +1614,29 @@ struct System::Impl {
     }
     loop_candidates.clear();
     for (size_t j = 0; j < kf.features.markers.size(); ++j) {
+      if (probation) {  // a marker new to the map is placed once the relocalisation stands
+        const MapMarker* known = map.FindMarker(kf.features.markers[j].id);
+        if (!known || !known->valid) {
+          probation->new_markers.emplace_back(kf.id, static_cast<int>(j));
+          continue;
+        }
+      }
       MapMarker& mm = map.Marker(kf.features.markers[j].id, opt.markers.marker_size);
       if (LoopPending(mm)) {  // observed once the loop is closed (CloseMarkerLoop)
         loop_candidates.push_back(static_cast<int>(j));
         continue;
       }
-      mm.observations.push_back({kf.id, static_cast<int>(j)});
-      if (!mm.valid) TryInitMarker(&mm);
+      ObserveMarker(kf.id, static_cast<int>(j));
     }
     last_kf = ref_kf = kf.id;
     last_kf_stamp = stamp;
     last_kf_index = index;
+  }
+
+  void ObserveMarker(int kf_id, int j) {
+    MapMarker& mm = map.Marker(map.keyframe(kf_id).features.markers[static_cast<size_t>(j)].id, opt.markers.marker_size);
+    mm.observations.push_back({kf_id, j});
+    if (!mm.valid) TryInitMarker(&mm);
   }
 
   // Drops the map; the frames tracked in it are reported lost (their world is gone).
@@ -1570,6 +1672,8 @@ struct System::Impl {
     world_velocity.setZero();
     untracked.clear();
     pending_backtrack.reset();
+    probation.reset();
+    aliased_places.clear();
     ++resets;
     for (FrameResult& fr : results) {
       if (fr.state == TrackState::kTracking) fr.state = TrackState::kLost;
@@ -2251,6 +2355,20 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     return s.results.back();
   }
   T = Orthonormalised(T);
+  if (continuous && s.probation && s.ProbationFails(features, T, r.markers_used, stamp)) {
+    r.state = TrackState::kLost;
+    r.relocalisation_undone = true;
+    s.results.push_back(r);
+    s.KeepUntracked(s.results.size() - 1, index, stamp, std::move(features));
+    return s.results.back();
+  }
+  if (!continuous) {
+    s.probation.reset();  // lost on probation: what it saw is not mapped
+    if (r.relocalised && s.opt.reloc_probation_s > 0.0) {
+      s.probation = Impl::Probation{s.results.size(), stamp, s.last_T_c_w, s.last_tracked_stamp, {}, {}};
+    }
+  }
+  if (continuous && r.markers_used > 0) s.aliased_places.clear();  // a marker tells the map's places apart again
   s.state = r.state = TrackState::kTracking;
   if (!continuous) s.lost_since_kf = true;
   // A lost stretch breaks the motion model.

@@ -93,13 +93,24 @@ struct SlamOptions {
   int match_threshold = 75;        // Hamming distance of a projection match
   int triangulation_threshold = 55;
   int triangulation_neighbours = 10;
-  int relocalisation_candidates = 12;
+  int relocalisation_candidates = 12;  // keyframes tried, nearest the last known position first
+  // A relocalisation from keypoints alone is on probation for reloc_probation_s (0: off)
+  // or until a mapped marker is tracked: the markers it sees first are mapped only when
+  // it ends. A marker detected where the map holds one of another id (slam/
+  // marker_consistency.h), in a frame it tracks or tracks backwards, undoes it: those
+  // frames are reported lost, and keypoints alone may not relocalise within
+  // reloc_alias_radius_m of that pose until a marker has been tracked (a look-alike
+  // place: seq03's identical offices). A candidate pose with such a marker in its own
+  // frame is not taken. The keyframes made on probation stay (a map cannot drop
+  // keyframes yet): an undone relocalisation leaves them at the look-alike place.
+  double reloc_probation_s = 2.0;
+  double reloc_alias_radius_m = 2.0;
   double max_speed_mps = 2.0;          // a relocalised pose is at most this fast from the last tracked one
   double max_turn_dps = 120.0;         // ... and turned at most this fast (degrees a second)
   double short_loss_s = 1.0;           // lost this briefly, an ambiguous marker view is resolved by
                                        // the one IPPE solution reachable from the last tracked pose
   int spatial_neighbours = 10;         // keyframes added to the local map by position and view
-  double spatial_neighbour_m = 2.0;    // ... within this distance  // keyframes tried, nearest the last known position first
+  double spatial_neighbour_m = 2.0;    // ... within this distance
   double min_parallax_deg = 1.0;
   // A map started from two views takes its scale from the first marker whose corners two
   // keyframes see this far apart in angle (triangulated against the marker's size; at 3 deg and
@@ -261,6 +272,8 @@ struct FrameResult {
   TrackState state = TrackState::kNotInitialised;
   bool keyframe = false;
   bool relocalised = false;         // tracking resumed here from keypoints
+  bool relocalisation_undone = false;  // a marker contradicted the relocalisation on probation here
+                                       // (SlamOptions::reloc_probation_s); its frames are lost
   bool segment_start = false;       // tracking re-started here in unmapped space (SlamOptions::bridge)
   bool frame_to_frame = false;      // tracked on the previous frame's keypoints (SlamOptions::frame_to_frame)
   bool backtracked = false;         // tracked afterwards, in reverse from where tracking resumed (SlamOptions::backtrack)

@@ -40,6 +40,7 @@ mhslam_test(wall_metrics_test mhslam_eval mhslam_synth)
 mhslam_test(slam_bag_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgcodecs opencv_imgproc)
 mhslam_test(slam_rooms_test mhslam_slam Ceres::ceres)
 mhslam_test(slam_loop_test mhslam_slam)
+mhslam_test(slam_marker_consistency_test mhslam_slam)
 mhslam_test(slam_rolling_shutter_test mhslam_slam mhslam_synth opencv_imgproc)
 mhslam_test(slam_place_recognition_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgproc)
 mhslam_test(slam_map_io_test mhslam_testing_synth mhslam_slam mhslam_synth)
@@ -50,7 +51,7 @@ add_dependencies(cli_test mhslam)
 # the first test process, reused by the others: the lock keeps them from racing).
 add_executable(slam_system_test slam_system_test.cpp)
 target_link_libraries(slam_system_test PRIVATE mhslam_testing mhslam_testing_synth mhslam_synth GTest::gtest_main mhslam_slam mhslam_eval
-                      Ceres::ceres nlohmann_json::nlohmann_json mhslam_warnings)
+                      Ceres::ceres nlohmann_json::nlohmann_json opencv_aruco opencv_imgproc mhslam_warnings)
 gtest_discover_tests(slam_system_test DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK rendered_marker_wall)
 add_dependencies(slam_system_test mhslam)
 

@@ -13,7 +13,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/aruco.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -22,6 +24,7 @@
 #include "eval/run_metrics.h"
 #include "slam/ba_costs.h"
 #include "slam/map.h"
+#include "slam/marker_detector.h"
 #include "slam/optimizer.h"
 #include "slam/run.h"
 #include "slam/se3.h"
@@ -984,6 +987,99 @@ TEST_F(SlamRun, RelocalisesIntoTheSameMapAfterATwoSecondBlackout) {
   // in the same map: as accurate after the gap as before it (a new map, placed by
   // guess, would be off by the walk through the dark)
   EXPECT_LE(rmse_after, 1.5 * rmse_before + 0.01);
+}
+
+// A look-alike place: after a second of black frames, the camera shows the wall it
+// walked along at the start again (frames replayed), but with other markers (every
+// detected one repainted as id + 100), as a second, identical room would. The keypoints
+// match the map there, the markers cannot: the map holds other ids where these stand.
+class LookAlikeSource : public testing::WrappedSource {
+ public:
+  LookAlikeSource(std::unique_ptr<FrameSource> inner, double dark_from_s, double replay_from_s, double replay_to_s,
+                  double replay_of_s)
+      : WrappedSource(std::move(inner)),
+        detector_(MarkerDetectorOptions{}, calibration()),
+        dark_from_(dark_from_s), replay_from_(replay_from_s), replay_to_(replay_to_s), offset_(replay_from_s - replay_of_s) {}
+  bool Next(InputFrame* frame) override {
+    if (!WrappedSource::Next(frame)) return false;
+    if (!first_) first_ = frame->stamp;
+    const double t = frame->stamp - *first_;
+    if (t >= replay_to_) return false;  // the run ends with the replay
+    if (t >= replay_from_ - offset_ && t < replay_to_ - offset_) kept_.push_back(frame->grey.clone());
+    if (t >= dark_from_ && t < replay_from_) frame->grey = cv::Mat::zeros(frame->grey.size(), frame->grey.type());
+    if (t >= replay_from_ && t < replay_to_ && next_ < kept_.size()) {
+      frame->grey = Repainted(kept_[next_++]);
+      ++replayed_;
+    }
+    return true;
+  }
+  size_t replayed() const { return replayed_; }
+  size_t repainted() const { return repainted_; }
+
+ private:
+  cv::Mat Repainted(const cv::Mat& grey) {
+    cv::Mat out = grey.clone();
+    const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+    for (const MarkerObservation& m : detector_.Detect(grey)) {
+      cv::Mat tag;
+      dict->drawMarker(m.id + 100, 160, tag, 1);
+      const std::vector<cv::Point2f> from{{0.f, 0.f}, {160.f, 0.f}, {160.f, 160.f}, {0.f, 160.f}};
+      std::vector<cv::Point2f> to;
+      std::vector<cv::Point> poly;
+      for (const Eigen::Vector2d& c : m.corners_px) {
+        to.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
+        poly.emplace_back(cvRound(c.x()), cvRound(c.y()));
+      }
+      cv::Mat warped, mask = cv::Mat::zeros(grey.size(), CV_8UC1);
+      cv::warpPerspective(tag, warped, cv::getPerspectiveTransform(from, to), grey.size(), cv::INTER_AREA);
+      cv::fillConvexPoly(mask, poly, 255);
+      warped.copyTo(out, mask);
+      ++repainted_;
+    }
+    return out;
+  }
+
+  MarkerDetector detector_;
+  double dark_from_, replay_from_, replay_to_, offset_;
+  std::optional<double> first_;
+  std::vector<cv::Mat> kept_;
+  size_t next_ = 0, replayed_ = 0, repainted_ = 0;
+};
+
+// Tracking is not resumed in the look-alike place (without the markers' check it is: the
+// same run with reloc_probation_s = 0 tracks most of the replay at the mapped wall).
+TEST_F(SlamRun, ALookAlikePlaceWithOtherMarkersIsNotTakenForTheMappedOne) {
+  const double dark = 14.0, from = 15.0, to = 21.0, of = 8.0;
+  const std::string seq = Corridor();  // posters: keypoints enough to relocalise on
+  const auto replay_tracked = [&](double probation_s, size_t* undone) {
+    LookAlikeSource source(OpenSequenceFolder(seq), dark, from, to, of);
+    RunOptions o;
+    o.out_dir = tmp_->File("lookalike_" + std::to_string(probation_s));
+    o.quiet = true;
+    o.slam.reloc_probation_s = probation_s;
+    RunSlam(&source, o);
+    EXPECT_GE(source.replayed(), 170u);
+    EXPECT_GE(source.repainted(), 30u);  // a marker in a sixth of them
+    const nlohmann::json stats = nlohmann::json::parse(ReadFile(o.out_dir + "/stats.json"));
+    const double t0 = stats["frames"][0]["stamp"].get<double>();
+    size_t tracked = 0;
+    *undone = 0;
+    for (const auto& f : stats["frames"]) {
+      const double t = f["stamp"].get<double>() - t0;
+      if (t >= from && t < to && f["state"] == "tracking") ++tracked;
+      if (f["relocalisation_undone"].get<bool>()) ++*undone;
+    }
+    return tracked;
+  };
+  size_t undone_off = 0, undone_on = 0;
+  const size_t off = replay_tracked(0.0, &undone_off);
+  const size_t on = replay_tracked(SlamOptions{}.reloc_probation_s, &undone_on);
+  RecordProperty("replay_tracked_without_check", std::to_string(off));
+  RecordProperty("replay_tracked", std::to_string(on));
+  RecordProperty("relocalisations_undone", std::to_string(undone_on));
+  EXPECT_GE(off, 90u) << "the trap: keypoints alone take the replay for the mapped wall";
+  EXPECT_EQ(undone_off, 0u);
+  EXPECT_LE(on, 6u) << "tracked in the look-alike place";
 }
 
 TEST_F(SlamRun, OfflineRunsAreBitIdentical) {
