@@ -62,8 +62,9 @@ void AddRunCommand(CLI::App& app) {
                   "motion model's prediction, trusted to this angular acceleration, rad/s^2 (0: off; experimental)")
       ->capture_default_str();
   cmd->add_option("--reloc-probation", a->options.slam.reloc_probation_s,
-                  "seconds a relocalisation from keypoints alone waits, making no keyframe, for its markers to agree; "
-                  "one that a marker contradicts is undone (0: off, and no candidate pose is checked against the markers)")
+                  "seconds a relocalisation from keypoints alone stays on probation (markers it sees first not mapped yet) "
+                  "unless a mapped marker is tracked; one that a marker contradicts is undone (0: off, and no candidate "
+                  "pose is checked against the markers)")
       ->capture_default_str();
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
                "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
