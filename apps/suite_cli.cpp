@@ -49,6 +49,8 @@ void AddSuiteCommand(CLI::App& app) {
   cmd->add_option("-o,--output", a->options.out_dir, "output folder (runs, tables, plots)");
   cmd->add_option("--scenes", a->scenes, "only these scenes of the profile")->delimiter(',');
   cmd->add_option("--variants", a->variants, "only these variants (of those each scene runs)")->delimiter(',');
+  cmd->add_flag("--every-scene", a->options.every_scene,
+                "the variants (all, or --variants) on every scene, also where the profile does not list them");
   cmd->add_option("--seeds", a->options.seeds, "sensor-noise seeds 1..N (default: the profile's)");
   cmd->add_option("--jobs,-j", a->options.jobs, "jobs at once")->capture_default_str();
   cmd->add_option("--cache", a->options.cache_dir, "folder of rendered sequences (default: OUT/sequences)");
@@ -74,8 +76,13 @@ void AddSuiteCommand(CLI::App& app) {
     const suite::Profile profile = suite::ReadProfile(suite::ResolveProfilePath(a->profile, a->options.source_dir));
     const suite::SuiteScene* scene = profile.FindScene(a->job.scene);
     if (!scene) throw InputError(profile.path, 0, "no scene '" + a->job.scene + "' in the profile");
-    if (std::find(scene->variants.begin(), scene->variants.end(), a->job.variant) == scene->variants.end()) {
-      throw InputError(profile.path, 0, "scene " + a->job.scene + " has no variant '" + a->job.variant + "'");
+    if (!profile.FindVariant(a->job.variant)) {
+      throw InputError(profile.path, 0, "no variant '" + a->job.variant + "' in the profile");
+    }
+    if (!a->options.every_scene &&
+        std::find(scene->variants.begin(), scene->variants.end(), a->job.variant) == scene->variants.end()) {
+      throw InputError(profile.path, 0, "scene " + a->job.scene + " has no variant '" + a->job.variant +
+                                            "' (--every-scene runs it anyway)");
     }
     if (a->job.seed < 1) throw InputError("suite job: --seed must be 1 or more");
     const int rc = suite::RunJob(profile, a->job, a->options);

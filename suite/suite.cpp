@@ -171,8 +171,14 @@ std::vector<Job> ListJobs(const Profile& profile, const SuiteOptions& options) {
     if (!options.scenes.empty() && std::find(options.scenes.begin(), options.scenes.end(), s.name) == options.scenes.end()) {
       continue;
     }
+    // every_scene: the profile's variants (or --variants) in the profile's order
+    std::vector<std::string> names = s.variants;
+    if (options.every_scene) {
+      names.clear();
+      for (const Variant& v : profile.variants) names.push_back(v.name);
+    }
     for (int seed = 1; seed <= seeds; ++seed) {
-      for (const std::string& v : s.variants) {
+      for (const std::string& v : names) {
         if (options.variants.empty() || std::find(options.variants.begin(), options.variants.end(), v) != options.variants.end()) {
           jobs.push_back({s.name, v, seed});
         }
@@ -192,6 +198,7 @@ std::vector<std::string> JobCommand(const Job& job, const Profile& profile, cons
     argv.insert(argv.end(), {"--variant-flags", job.variant + "=" + flags});
   }
   if (!o.mhslam.empty()) argv.insert(argv.end(), {"--mhslam", o.mhslam});
+  if (o.every_scene) argv.push_back("--every-scene");
   return argv;
 }
 

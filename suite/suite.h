@@ -26,6 +26,7 @@ struct SuiteOptions {
   std::string cache_dir;                 // default <out_dir>/sequences
   std::vector<std::string> scenes;       // only these (names); empty: every scene of the profile
   std::vector<std::string> variants;     // only these variants; empty: each scene's
+  bool every_scene = false;              // the variants on every scene, listed for it or not
   int seeds = 0;                         // 0: the profile's
   int jobs = 1;                          // jobs at once
   std::map<std::string, std::vector<std::string>> extra_run_args;  // by variant, appended to its flags

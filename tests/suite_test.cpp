@@ -130,6 +130,19 @@ TEST(SuiteJobs, ListsEveryVariantOfEverySeedAndFilters) {
   EXPECT_THAT(cmd, HasSubstr(" suite job --profile " + fs::absolute(tmp.File("test.yaml")).lexically_normal().string()));
   EXPECT_THAT(cmd, HasSubstr("--scene corridor --variant walls --seed 1"));
   EXPECT_THAT(cmd, HasSubstr("--variant-flags 'walls=--features 1000'"));
+  // --every-scene: the variant also on the scene that does not list it, and its
+  // command says so (the job checks the variant against the scene otherwise)
+  o.scenes.clear();
+  o.extra_run_args.clear();
+  o.every_scene = true;
+  jobs = ListJobs(p, o);
+  ASSERT_EQ(jobs.size(), 2u);
+  EXPECT_EQ(jobs[0].Label(), "wall walls s1");
+  EXPECT_EQ(jobs[1].Label(), "corridor walls s1");
+  EXPECT_THAT(ShellCommand(JobCommand(jobs[0], p, o)), HasSubstr(" --every-scene"));
+  o.variants.clear();
+  EXPECT_EQ(ListJobs(p, o).size(), 2u * 3);  // every variant on both scenes
+  o.every_scene = false;
   o.scenes = {"nowhere"};
   EXPECT_THROW(ListJobs(p, o), InputError);
   o.scenes.clear();
