@@ -79,8 +79,8 @@ void AddSuiteCommand(CLI::App& app) {
     if (!profile.FindVariant(a->job.variant)) {
       throw InputError(profile.path, 0, "no variant '" + a->job.variant + "' in the profile");
     }
-    if (!a->options.every_scene &&
-        std::find(scene->variants.begin(), scene->variants.end(), a->job.variant) == scene->variants.end()) {
+    const std::vector<std::string> runs = suite::SceneVariants(profile, *scene, a->options.every_scene);
+    if (std::find(runs.begin(), runs.end(), a->job.variant) == runs.end()) {
       throw InputError(profile.path, 0, "scene " + a->job.scene + " has no variant '" + a->job.variant +
                                             "' (--every-scene runs it anyway)");
     }

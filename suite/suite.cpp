@@ -149,6 +149,13 @@ int RunStep(const std::vector<std::string>& argv, const std::string& log) {
 
 std::string Job::Label() const { return scene + " " + variant + " s" + std::to_string(seed); }
 
+std::vector<std::string> SceneVariants(const Profile& profile, const SuiteScene& scene, bool every_scene) {
+  if (!every_scene) return scene.variants;
+  std::vector<std::string> names;
+  for (const Variant& v : profile.variants) names.push_back(v.name);
+  return names;
+}
+
 std::vector<Job> ListJobs(const Profile& profile, const SuiteOptions& options) {
   for (const std::string& name : options.scenes) {
     if (!profile.FindScene(name)) {
@@ -171,12 +178,7 @@ std::vector<Job> ListJobs(const Profile& profile, const SuiteOptions& options) {
     if (!options.scenes.empty() && std::find(options.scenes.begin(), options.scenes.end(), s.name) == options.scenes.end()) {
       continue;
     }
-    // every_scene: the profile's variants (or --variants) in the profile's order
-    std::vector<std::string> names = s.variants;
-    if (options.every_scene) {
-      names.clear();
-      for (const Variant& v : profile.variants) names.push_back(v.name);
-    }
+    const std::vector<std::string> names = SceneVariants(profile, s, options.every_scene);
     for (int seed = 1; seed <= seeds; ++seed) {
       for (const std::string& v : names) {
         if (options.variants.empty() || std::find(options.variants.begin(), options.variants.end(), v) != options.variants.end()) {

@@ -43,6 +43,10 @@ struct Job {
   std::string Label() const;  // "seq04 semantic s1"
 };
 
+// The variants a scene runs, in the profile's order: those its entry lists, or with
+// every_scene all of the profile's.
+std::vector<std::string> SceneVariants(const Profile& profile, const SuiteScene& scene, bool every_scene);
+
 // The jobs of a profile, scene by scene, seed by seed, variant by variant. Throws
 // InputError for a --scenes, --variants or --variant-flags name the profile lacks.
 std::vector<Job> ListJobs(const Profile& profile, const SuiteOptions& options);

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <map>
 #include <cmath>
+#include <cstring>
 #include <thread>
 
 #include <opencv2/calib3d.hpp>
@@ -93,7 +94,7 @@ struct Renderer::Impl {
   }
 
   void Build(const SceneGeometry& g) {
-    device = rtcNewDevice("threads=1");
+    device = rtcNewDevice(std::strcmp(TraceIsa(), "avx2") == 0 ? "threads=1,isa=avx2" : "threads=1,max_isa=avx");
     if (!device) throw std::runtime_error("Embree: rtcNewDevice failed");
     rtc_scene = rtcNewScene(device);
     rtcSetSceneBuildQuality(rtc_scene, RTC_BUILD_QUALITY_HIGH);
@@ -297,6 +298,13 @@ struct Renderer::Impl {
     return irradiance;
   }
 };
+
+const char* TraceIsa() {
+  // Embree's AVX2 kernels need FMA3, BMI1/2 and LZCNT beside AVX2.
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                           __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+  return avx2 ? "avx2" : "sse-avx";
+}
 
 Renderer::Renderer(const Scene& scene, const SceneGeometry& geometry) : impl_(std::make_unique<Impl>(scene)) {
   impl_->Build(geometry);

@@ -11,7 +11,8 @@
 // at the stamp is the pose of that instant; rows' poses are the trajectory's at t_r.
 //
 // Deterministic: every random number (jitter, noise) is a hash of (seed, frame, pixel,
-// sample), so the same scene and seed give byte-identical frames with any thread count.
+// sample), so the same scene and seed give byte-identical frames with any thread count,
+// and on any machine whose CPU gives Embree the same kernels (TraceIsa()).
 #pragma once
 
 #include <memory>
@@ -32,6 +33,14 @@ struct FrameTimings {
   double wall_s = 0.0;    // elapsed
   uint64_t rays = 0;
 };
+
+// The Embree kernels every ray is traced with. Embree picks its widest ISA at run time,
+// and its kernels do not round alike: on one camera path the AVX2 kernels (which fuse
+// multiply-adds) and the AVX-512 ones each give frames of their own, while the SSE2,
+// SSE4.2 and AVX kernels agree. So Embree is held at AVX2 ("avx2") on any CPU that has
+// it, AVX-512 ones included (they trace ~15 % slower so), and runs its SSE/AVX kernels
+// ("sse-avx") on the rest. The name is part of the render cache's key.
+const char* TraceIsa();
 
 class Renderer {
  public:

@@ -48,7 +48,8 @@ std::string Hex(uint64_t v) {
 // What drew the images besides the scene: the hash of synth/ and core/ with the compiler
 // and build type, and the versions of Embree and OpenCV (resampling, PNG encoding).
 std::string RendererBuild() {
-  return std::string("sources ") + MHSLAM_RENDERER_SOURCES + " embree " + RTC_VERSION_STRING + " opencv " + CV_VERSION;
+  return std::string("sources ") + MHSLAM_RENDERER_SOURCES + " embree " + RTC_VERSION_STRING + " " + TraceIsa() +
+         " opencv " + CV_VERSION;
 }
 
 void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
@@ -308,6 +309,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   j["scene_hash"] = Hex(Fnv1a(scene_text));
   j["renderer_version"] = kRendererVersion;
   j["renderer_build"] = RendererBuild();
+  j["trace_isa"] = TraceIsa();
   j["seed"] = scene.render.seed;
   j["spp"] = scene.render.spp;
   j["fps"] = fps;

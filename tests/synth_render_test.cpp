@@ -1,6 +1,7 @@
 // Rendered frames against known truth: the true marker corners projected by the camera
 // model match OpenCV's ArUco detections; markers are detected with the sensor model on;
-// IPPE recovers the true marker pose; rendering is deterministic.
+// IPPE recovers the true marker pose; rendering is deterministic, the same on every
+// machine with AVX2.
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -195,6 +196,31 @@ TEST(SynthRender, DeterministicForASeedAndAnyThreadCount) {
   const cv::Mat c = Renderer(scene, g).RenderFrame(motion, 3.0, 7);
   EXPECT_GT(cv::norm(a, c, cv::NORM_L1), 0.0);
   EXPECT_LT(cv::norm(a, c, cv::NORM_L1) / a.total(), 10.0);  // only the noise differs
+}
+
+// The frame's bytes, FNV-1a.
+uint64_t Fingerprint(const cv::Mat& image) {
+  uint64_t h = 1469598103934665603ULL;
+  for (int y = 0; y < image.rows; ++y) {
+    const uint8_t* row = image.ptr<uint8_t>(y);
+    for (size_t i = 0; i < image.cols * image.elemSize(); ++i) h = (h ^ row[i]) * 1099511628211ULL;
+  }
+  return h;
+}
+
+// The same frame on every machine: Embree's kernels are held at AVX2 (TraceIsa()), so
+// a CPU with AVX-512 renders what one with only AVX2 does. An AVX-512 machine that let
+// Embree pick its kernels rendered other frames, and the ci suite's figures moved with
+// them. A deliberate change of the renderer's output changes the fingerprint: record
+// the new one here.
+TEST(SynthRender, SameFramesOnEveryMachineWithAvx2) {
+  if (std::string(TraceIsa()) != "avx2") GTEST_SKIP() << "this CPU lacks AVX2: Embree runs its " << TraceIsa() << " kernels";
+  Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/corridor_small.yaml"));
+  scene.render.spp = 4;
+  const SceneGeometry g = BuildGeometry(scene);
+  const Motion motion(scene.trajectory);
+  const cv::Mat a = Renderer(scene, g).RenderFrame(motion, 1.0, 30);
+  EXPECT_EQ(Fingerprint(a), 0x1c4f2f1deef02f92ULL) << std::hex << "fingerprint 0x" << Fingerprint(a);
 }
 
 }  // namespace
