@@ -300,7 +300,8 @@ struct Renderer::Impl {
 };
 
 const char* TraceIsa() {
-  // Embree's AVX2 kernels need FMA3, BMI1/2 and LZCNT beside AVX2.
+  // Embree's AVX2 kernels need FMA3 and BMI1/2 beside AVX2 (and LZCNT, which every CPU
+  // with BMI2 has).
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
                            __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
   return avx2 ? "avx2" : "sse-avx";

@@ -38,8 +38,8 @@ struct FrameTimings {
 // and its kernels do not round alike: on one camera path the AVX2 kernels (which fuse
 // multiply-adds) and the AVX-512 ones each give frames of their own, while the SSE2,
 // SSE4.2 and AVX kernels agree. So Embree is held at AVX2 ("avx2") on any CPU that has
-// it, AVX-512 ones included (they trace ~15 % slower so), and runs its SSE/AVX kernels
-// ("sse-avx") on the rest. The name is part of the render cache's key.
+// it, AVX-512 ones included (it costs them ~15 % of their frame rate), and runs its
+// SSE/AVX kernels ("sse-avx") on the rest. The name is part of the render cache's key.
 const char* TraceIsa();
 
 class Renderer {
