@@ -9,7 +9,6 @@
 #include <chrono>
 #include <map>
 #include <cmath>
-#include <cstring>
 #include <thread>
 
 #include <opencv2/calib3d.hpp>
@@ -23,6 +22,14 @@ namespace mhslam::synth {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// Whether the CPU runs Embree's AVX2 kernels: they need FMA3 and BMI1/2 beside AVX2 (and
+// LZCNT, which every CPU with BMI2 has).
+bool HasAvx2() {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                           __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+  return avx2;
+}
 
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
@@ -94,7 +101,7 @@ struct Renderer::Impl {
   }
 
   void Build(const SceneGeometry& g) {
-    device = rtcNewDevice(std::strcmp(TraceIsa(), "avx2") == 0 ? "threads=1,isa=avx2" : "threads=1,max_isa=avx");
+    device = rtcNewDevice(HasAvx2() ? "threads=1,isa=avx2" : "threads=1,max_isa=avx");  // TraceIsa()
     if (!device) throw std::runtime_error("Embree: rtcNewDevice failed");
     rtc_scene = rtcNewScene(device);
     rtcSetSceneBuildQuality(rtc_scene, RTC_BUILD_QUALITY_HIGH);
@@ -299,13 +306,7 @@ struct Renderer::Impl {
   }
 };
 
-const char* TraceIsa() {
-  // Embree's AVX2 kernels need FMA3 and BMI1/2 beside AVX2 (and LZCNT, which every CPU
-  // with BMI2 has).
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-                           __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
-  return avx2 ? "avx2" : "sse-avx";
-}
+const char* TraceIsa() { return HasAvx2() ? "avx2" : "sse-avx"; }
 
 Renderer::Renderer(const Scene& scene, const SceneGeometry& geometry) : impl_(std::make_unique<Impl>(scene)) {
   impl_->Build(geometry);
