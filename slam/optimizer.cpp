@@ -39,6 +39,17 @@ int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observa
                  const PoseOptimizationOptions& options) {
   auto& obs = *observations;
   const double huber = std::sqrt(options.chi2);
+  // A solve that runs out of observations in front of the camera (or into NaN) has
+  // nothing left to stand on: the pose goes back to where it started and every
+  // observation is an outlier. Left as it was, a step that threw the camera behind its
+  // points would keep their flags from before (seq06 seed 3: four marker corners and
+  // two wrong matches sent it 12 km away with the marker counted in).
+  const Pose3 T_start = *T_c_w;
+  const auto fail = [&]() {
+    *T_c_w = T_start;
+    for (auto& o : obs) o.outlier = true;
+    return 0;
+  };
   int inliers = 0;
   for (int round = 0; round < options.rounds; ++round) {
     const bool robust = round < options.rounds - 1;
@@ -66,7 +77,7 @@ int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observa
         g.noalias() += w * J.transpose() * r;
         ++used;
       }
-      if (used < 3) return 0;
+      if (used < 3) return fail();
       if (options.centre_prior) {
         // r = C_prior - C; C = -R^T t moves by -R^T rho under the update (rho, phi)
         const Eigen::Matrix3d Rt = T_c_w->linear().transpose();
@@ -77,7 +88,7 @@ int OptimizePose(const PinholeCamera& cam, std::vector<PoseObservation>* observa
       }
       if (options.floor_prior && options.information_floor > 0.0) AddInformationFloor(options, *T_c_w, &H, &g);
       const Vector6d delta = H.ldlt().solve(-g);
-      if (!delta.allFinite()) return 0;
+      if (!delta.allFinite()) return fail();
       *T_c_w = ExpSE3(delta) * *T_c_w;
       if (delta.squaredNorm() < 1e-14) break;
     }

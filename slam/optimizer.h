@@ -39,7 +39,9 @@ struct PoseOptimizationOptions {
   double floor_depth_m = 1.0;
 };
 
-// Refines T_c_w; returns the number of inliers.
+// Refines T_c_w; returns the number of inliers. When fewer than three observations stay
+// in front of the camera during the solve, it fails: T_c_w is left as it came and every
+// observation is marked an outlier.
 int OptimizePose(const PinholeCamera& camera, std::vector<PoseObservation>* observations, Pose3* T_c_w,
                  const PoseOptimizationOptions& options = {});
 

@@ -248,6 +248,43 @@ TEST(OptimizePose, RecoversAKnownPoseWithOutliers) {
   EXPECT_LT(RotationAngle(T.linear() * truth.linear().transpose()), 0.002);
 }
 
+// A solve left with fewer than three observations in front of the camera has failed:
+// the pose is the one it came with and nothing counts as an inlier. The case is seq06
+// seed 3's frame at 181.2 s, tracking's last attempt after a loss: from the reference
+// keyframe's pose, 9.7 m from the one marker in view, which there spans a pixel or two
+// and sits 0.8 m off axis, Gauss-Newton on its four corners throws the camera 150 m
+// away, behind them. With the flags of before the step, Refine counted the marker as
+// used, and the frame was tracked 12 km away (the refinement that followed).
+TEST(OptimizePose, AFailedSolveKeepsThePoseAndMarksEveryObservationAnOutlier) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  Eigen::Matrix4d M;
+  M << -0.99837921575962185, 0.018128181918102192, 0.053947294274571095, -0.60575838183976727,  //
+      0.0032302937104349847, 0.9644345156393358, -0.2643021570968806, 1.799159460289762,        //
+      -0.056819950208947756, -0.26369951472056979, -0.9629299347275424, 13.74603887517639,     //
+      0, 0, 0, 1;
+  const Pose3 start(M);
+  const double X[4][3] = {{-1.2114903868852145, 0.096912746590105792, 4.0864653670063396},
+                          {-1.1942637479839739, 0.11657149422982516, 4.2544438672776659},
+                          {-1.1955716575654733, 0.28542956610634707, 4.2348163117836668},
+                          {-1.2127982964667139, 0.2657708184666277, 4.0668378115123405}};
+  const double uv[4][2] = {{430.48287963867188, 141.14665222167969},
+                           {480.40005493164062, 122.39720916748047},
+                           {485.16326904296875, 197.56439208984375},
+                           {434.37655639648438, 209.75044250488281}};
+  std::vector<PoseObservation> obs;
+  for (int k = 0; k < 4; ++k) {
+    PoseObservation o;
+    o.X_w = Eigen::Vector3d(X[k][0], X[k][1], X[k][2]);
+    o.uv = Eigen::Vector2d(uv[k][0], uv[k][1]);
+    obs.push_back(o);
+  }
+  Pose3 T = start;
+  EXPECT_EQ(OptimizePose(cam, &obs, &T), 0);
+  for (const auto& o : obs) EXPECT_TRUE(o.outlier);
+  EXPECT_TRUE(T.isApprox(start, 0.0)) << "centre " << T.inverse().translation().transpose();
+}
+
 // Frame-to-frame tracking's case: the points of a small textured patch placed at a
 // guessed depth (up to twice off) along the previous view's bearings, the camera turning
 // 3 degrees while it steps 1 cm sideways (on the arc a mounted camera turns on). On the points alone the pose
