@@ -8,6 +8,8 @@ set -euo pipefail
 PACKAGES=(
   # toolchain and test/bench frameworks
   build-essential cmake pkg-config clang ccache
+  # the suite records the commit and whether the tree had local changes
+  git
   libgtest-dev libgmock-dev libbenchmark-dev
   # core libraries
   libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev

@@ -307,6 +307,25 @@ void Judge(GateResult* r) {
 
 }  // namespace
 
+bool SourceDirty(const std::string& src, const std::vector<std::string>& dirs, const std::string& out_dir) {
+  const std::string top = CommandOutput("git -C " + ShellQuote(src) + " rev-parse --show-toplevel 2>/dev/null");
+  std::string command = "git -C " + ShellQuote(src) + " status --porcelain --untracked-files=no";
+  if (!top.empty()) {
+    std::error_code ec;
+    const fs::path root = fs::weakly_canonical(top, ec);
+    std::vector<std::string> own = dirs;
+    own.push_back(out_dir);
+    command += " -- " + ShellQuote(root.string());
+    for (const std::string& d : own) {
+      const fs::path p = fs::weakly_canonical(fs::absolute(d), ec);
+      const fs::path rel = p.lexically_relative(root);
+      if (ec || rel.empty() || *rel.begin() == "..") continue;  // outside the tree: a pathspec there is an error
+      command += " " + ShellQuote(":(exclude)" + p.string());
+    }
+  }
+  return !CommandOutput(command + " 2>/dev/null").empty();
+}
+
 MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string& out_dir, const Profile* profile_in,
                         const MergeOptions& options) {
   MHSLAM_CHECK(!dirs.empty(), "no folder to merge");
@@ -546,7 +565,7 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   const std::string src = options.source_dir.empty() ? "." : options.source_dir;
   const std::string commit = CommandOutput("git -C " + ShellQuote(src) + " rev-parse HEAD 2>/dev/null");
   summary["commit"] = commit.empty() ? Json(nullptr) : Json(commit);
-  summary["commit_dirty"] = !CommandOutput("git -C " + ShellQuote(src) + " status --porcelain --untracked-files=no 2>/dev/null").empty();
+  summary["commit_dirty"] = SourceDirty(src, dirs, out_dir);
   summary["date"] = UtcNow();
   summary["machine"] = MachineJson();
   static const std::vector<std::string> kFigures = {

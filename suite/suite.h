@@ -81,6 +81,12 @@ struct MergeOutcome {
   bool Passed() const { return gate_failures.empty() && failed == 0 && missing == 0; }
 };
 
+// Whether the git tree at `src` has changes to tracked files outside the suite's own
+// folders (`dirs`, `out_dir`, where they are inside the tree): a suite writing into a
+// tracked results folder changes its suite.json as it starts, which is no change to the
+// code that made the runs. False when `src` is not in a git tree.
+bool SourceDirty(const std::string& src, const std::vector<std::string>& dirs, const std::string& out_dir);
+
 // Tables, gates, summary and plots over the runs in `dirs` (output folders of one
 // profile's jobs, e.g. from several machines), written into `out_dir`. `profile`
 // gives the gates; when null, the profile recorded in the first suite.json is used.

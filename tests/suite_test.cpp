@@ -403,6 +403,34 @@ std::string TinyProfile(const std::string& gate) {
          "    gates:\n      baseline: {" + gate + "}\n";
 }
 
+// The commit a suite's index names is "with local changes" only for changes to the
+// code: not for the suite's own output folder inside the tree (results/full is tracked,
+// and a suite writing there changes its suite.json as it starts), nor for a folder it
+// merges from; a folder outside the tree is no pathspec at all.
+TEST(SuiteMerge, LocalChangesAreThoseOutsideTheSuitesOwnFolders) {
+  const TempDir tmp;
+  const std::string repo = tmp.File("repo");
+  fs::create_directories(repo + "/results/full");
+  fs::create_directories(repo + "/runs");
+  std::ofstream(repo + "/code.cpp") << "int main() {}\n";
+  std::ofstream(repo + "/results/full/suite.json") << "{}\n";
+  std::ofstream(repo + "/runs/job.json") << "{}\n";
+  const std::string git = "git -C '" + repo + "' -c user.name=t -c user.email=t@t ";
+  ASSERT_EQ(std::system((git + "init -q && " + git + "add -A && " + git + "commit -q -m x").c_str()), 0);
+  const std::string out = repo + "/results/full", runs = repo + "/runs", outside = tmp.File("elsewhere");
+  fs::create_directories(outside);
+  EXPECT_FALSE(SourceDirty(repo, {runs}, out));
+  std::ofstream(out + "/suite.json") << "{\"jobs\": []}\n";
+  std::ofstream(runs + "/job.json") << "{\"status\": \"ok\"}\n";
+  EXPECT_FALSE(SourceDirty(repo, {runs}, out));
+  EXPECT_FALSE(SourceDirty(repo, {runs, outside}, out));
+  EXPECT_TRUE(SourceDirty(repo, {outside}, out)) << "the runs folder was not merged from: a change";
+  std::ofstream(repo + "/code.cpp") << "int main() { return 1; }\n";
+  EXPECT_TRUE(SourceDirty(repo, {runs}, out));
+  EXPECT_TRUE(SourceDirty(repo, {outside}, outside));
+  EXPECT_FALSE(SourceDirty(tmp.File("elsewhere"), {outside}, outside)) << "not a git tree";
+}
+
 TEST(SuiteEndToEnd, DirectRunAndEmittedJobsMergedGiveTheSameTable) {
   TempDir tmp;
   const std::string profile = tmp.Write("tiny.yaml", TinyProfile("tracked_min: 0.5, ate_rmse_m: 1.0"));
