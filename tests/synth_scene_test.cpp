@@ -4,10 +4,14 @@
 
 #include "core/error.h"
 #include <map>
+#include <random>
+
+#include <opencv2/imgproc.hpp>
 
 #include "synth/motion.h"
 #include "synth/renderer.h"
 #include "synth/scene_io.h"
+#include "synth/texture.h"
 #include "tests/testing.h"
 
 namespace mhslam::synth {
@@ -126,6 +130,54 @@ TEST(Scenes, BadScenesNameFileLineAndWhat) {
   ExpectSceneError(Replace(kRoom, "kind: room, walls: [room/north, room/south, room/west, room/east]", "kind: room, walls: [room/north, room/south]"),
                    "four walls");
   ExpectSceneError(Replace(kRoom, "name: test_room", "name: test_room\nmarkers_x: 1"), "unknown key");
+}
+
+// A texture lookup is the bilinear blend of the four texels around (u, v) of the level
+// its footprint selects, to the bit, whatever the memory layout (blocks of texels), for
+// a tiled power-of-two texture and a clamped one whose sides are no multiple of the
+// block (a marker's).
+TEST(TextureLookup, BilinearOnTheTexelsOfEachLevel) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  for (const bool wrap : {true, false}) {
+    cv::Mat base(wrap ? 32 : 23, wrap ? 64 : 37, CV_32FC3);
+    for (int y = 0; y < base.rows; ++y) {
+      for (int x = 0; x < base.cols; ++x) base.at<cv::Vec3f>(y, x) = cv::Vec3f(unit(rng), unit(rng), unit(rng));
+    }
+    const Texture tex(base, wrap);
+    std::vector<cv::Mat> levels{base};
+    while (levels.back().cols > 4 && levels.back().rows > 4) {
+      cv::Mat next;
+      cv::resize(levels.back(), next, cv::Size(levels.back().cols / 2, levels.back().rows / 2), 0, 0, cv::INTER_AREA);
+      levels.push_back(next);
+    }
+    for (int level = 0; level < static_cast<int>(levels.size()); ++level) {
+      const cv::Mat& L = levels[static_cast<size_t>(level)];
+      auto texel = [&](int x, int y) {
+        if (wrap) {
+          x &= L.cols - 1;
+          y &= L.rows - 1;
+        } else {
+          x = std::clamp(x, 0, L.cols - 1);
+          y = std::clamp(y, 0, L.rows - 1);
+        }
+        return L.at<cv::Vec3f>(y, x);
+      };
+      for (int k = 0; k < 500; ++k) {
+        const float u = 1.4f * unit(rng) - 0.2f, v = 1.4f * unit(rng) - 0.2f;  // also outside [0, 1)
+        const float footprint = level == 0 ? unit(rng) : std::ldexp(1.0f + unit(rng) * 0.99f, level);
+        const Eigen::Vector3f got = tex.Sample(u, v, footprint);
+        const float x = u * L.cols - 0.5f, y = v * L.rows - 0.5f;
+        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+        const float fx = x - x0, fy = y - y0;
+        for (int c = 0; c < 3; ++c) {
+          const float a = texel(x0, y0)[c], b = texel(x0 + 1, y0)[c], d0 = texel(x0, y0 + 1)[c], d1 = texel(x0 + 1, y0 + 1)[c];
+          const float top = a + fx * (b - a), bottom = d0 + fx * (d1 - d0);
+          ASSERT_EQ(got[c], top + fy * (bottom - top)) << "wrap " << wrap << " level " << level << " u " << u << " v " << v;
+        }
+      }
+    }
+  }
 }
 
 TEST(Motion, SmoothAndThroughTheWaypoints) {
