@@ -57,6 +57,9 @@ void AddRunCommand(CLI::App& app) {
                "do not start the map from two views of ambiguous markers (ablation)");
   cmd->add_flag("--no-frame-to-frame", [a](int64_t) { a->options.slam.frame_to_frame = false; },
                "no frame-to-frame tracking where the map does not reach the view (ablation)");
+  cmd->add_flag("--no-coast", [a](int64_t) { a->options.slam.coast = false; },
+               "do not keep a frame nothing tracks after a marker-only one at the motion model's prediction for the "
+               "next (ablation)");
   cmd->add_option("--pose-floor-accel", a->options.slam.pose_floor_accel,
                   "hold the directions a tracked pose's points leave free (a turn seen on a sliver of the image) to the "
                   "motion model's prediction, trusted to this angular acceleration, rad/s^2 (0: off; experimental)")

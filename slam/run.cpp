@@ -327,6 +327,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"relocalised", r.relocalised},
                       {"relocalisation_undone", r.relocalisation_undone},
                       {"frame_to_frame", r.frame_to_frame},
+                      {"coasted", r.coasted},
                       {"backtracked", r.backtracked},
                       {"keypoints", r.keypoints},
                       {"markers", r.markers_detected},

@@ -663,6 +663,57 @@ struct System::Impl {
   };
   std::optional<PreviousFrame> prev_frame;
   double frame_to_frame_since = -1.0;  // stamp of the first frame of the current run, or < 0
+  // SlamOptions::coast: the frame kept at the motion model's prediction, its pose and stamp
+  struct Coasted {
+    Pose3 T_c_w;
+    double stamp = 0.0;
+    Pose3 velocity;  // the motion model (reset meanwhile, as after a loss)
+  };
+  std::optional<Coasted> coasted;
+
+  // SlamOptions::coast: frame f, not tracked, kept at the motion model's prediction for the
+  // next frame to be tracked against frame to frame; false if it may not be.
+  bool Coast(const FrameFeatures& f, int index, double stamp, const FrameResult& r) {
+    if (!opt.coast || !opt.frame_to_frame || !velocity || !prev_frame || prev_frame->index != index - 1 ||
+        static_cast<int>(f.size()) < 2 * opt.frame_to_frame_min_inliers) {
+      return false;
+    }
+    // only where the map has nothing in view: a pose that tracking rejected (it jumped
+    // from the prediction) puts the prediction in doubt
+    if (r.matches > 0) return false;
+    for (const auto& m : f.markers) {
+      const MapMarker* mm = map.FindMarker(m.id);
+      if (mm && mm->valid) return false;
+    }
+    const FrameResult& before = results.back();  // carried by markers, next to no points
+    if (before.markers_used == 0 || before.inliers >= opt.min_inliers) return false;
+    const Pose3 pred = Orthonormalised(*velocity * last_T_c_w);
+    PreviousFrame pf;
+    pf.index = index;
+    pf.features = f;
+    pf.T_c_w = pred;
+    pf.X_w.assign(f.size(), std::nullopt);
+    prev_frame = std::move(pf);
+    coasted = Coasted{pred, stamp, *velocity};
+    velocity.reset();
+    return true;
+  }
+
+  // Frame-to-frame tracking of the frame after a coasted one, from the coasted pose; the
+  // state of the last tracked frame is put back if it fails.
+  bool TrackFromCoasted(const FrameFeatures& f, const FeatureGrid& grid, int index, double stamp, Pose3* T_out,
+                        std::vector<std::optional<Eigen::Vector3d>>* X_of, FrameResult* r) {
+    const Pose3 T_last = last_T_c_w;
+    const double stamp_last = last_tracked_stamp;
+    last_T_c_w = coasted->T_c_w;
+    last_tracked_stamp = coasted->stamp;
+    velocity = coasted->velocity;
+    if (TrackFrameToFrame(f, grid, index, stamp, T_out, X_of, r)) return true;
+    last_T_c_w = T_last;
+    last_tracked_stamp = stamp_last;
+    velocity.reset();
+    return false;
+  }
 
   // SlamOptions::frame_to_frame. On success *X_of holds, for each keypoint of f, the
   // world point it was tracked on (for the next frame).
@@ -2312,13 +2363,22 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   const FeatureGrid grid(features.points, s.calib.image_width, s.calib.image_height);
   Pose3 T;
   std::vector<int> matches;
-  const bool continuous = !s.results.empty() && s.results.back().state == TrackState::kTracking;
+  // After a coasted frame (SlamOptions::coast) the frame is tracked as after a loss, and
+  // if that fails, frame to frame from the coasted one.
+  const bool after_coast = s.coasted.has_value();
+  bool continuous = !after_coast && !s.results.empty() && s.results.back().state == TrackState::kTracking;
   bool ok = s.TrackFrame(features, grid, continuous, stamp, &T, &matches, &r);
   std::vector<std::optional<Eigen::Vector3d>> frame_to_frame_X;
   if (!ok && continuous && s.TrackFrameToFrame(features, grid, index, stamp, &T, &frame_to_frame_X, &r)) {
     ok = true;
     matches.assign(features.size(), -1);
   }
+  if (!ok && after_coast && s.TrackFromCoasted(features, grid, index, stamp, &T, &frame_to_frame_X, &r)) {
+    ok = true;
+    continuous = true;  // the motion model goes on through the coasted frame
+    matches.assign(features.size(), -1);
+  }
+  s.coasted.reset();
   if (!r.frame_to_frame) {
     s.frame_to_frame_since = -1.0;
   } else if (s.frame_to_frame_since < 0.0) {
@@ -2326,6 +2386,14 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   }
   const auto t1 = Clock::now();
   r.t_track_s = Seconds(t0, t1);
+  if (!ok && continuous && s.Coast(features, index, stamp, r)) {
+    s.state = r.state = TrackState::kLost;
+    r.coasted = true;
+    s.results.push_back(r);
+    if (s.pending_backtrack) s.RunBacktrack();  // as after any loss
+    s.KeepUntracked(s.results.size() - 1, index, stamp, std::move(features));
+    return s.results.back();
+  }
   if (!ok) {
     s.state = TrackState::kLost;
     s.velocity.reset();
@@ -2406,8 +2474,8 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   r.T_c_ref = s.last_T_c_w * s.map.keyframe(s.ref_kf).T_c_w.inverse();
   s.KeepPreviousFrame(index, features, s.last_T_c_w, matches, frame_to_frame_X, r.keyframe ? s.last_kf : -1);
   s.results.push_back(r);
-  if (!continuous) {
-    s.Resumed(s.results.size() - 1, stamp);
+  if (!continuous || after_coast) {
+    s.Resumed(s.results.size() - 1, stamp);  // after coasting: the coasted frame tracked backwards
   } else if (s.pending_backtrack && stamp - s.pending_backtrack->resume_stamp >= s.opt.backtrack_delay_s) {
     s.RunBacktrack();
   }

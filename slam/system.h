@@ -212,6 +212,16 @@ struct SlamOptions {
   // builds up (the camera is mounted ahead of the turning axis, so it moves on an arc),
   // and tracking on map points takes over again. At most frame_to_frame_max_s in a row.
   bool frame_to_frame = true;
+  // Coasting: a frame that nothing tracks right after one that markers tracked with fewer
+  // than min_inliers points, in which no map point matched and no mapped marker is seen,
+  // itself with keypoints enough for frame-to-frame tracking (2 x
+  // frame_to_frame_min_inliers), is kept at the motion model's prediction (and reported
+  // lost). The next frame is tracked as after a loss, and if that fails, frame to frame
+  // from the coasted one, the motion model carried through it. The case: a marker alone
+  // tracks the camera in front of a blank wall as it turns away; the first frame after
+  // the marker has left the view sees the new view's keypoints, but the frame before it
+  // had none to match them to (seq03 seed 1, first 30 s: 58 -> 81 % tracked).
+  bool coast = true;
   double frame_to_frame_max_s = 2.0;
   int frame_to_frame_min_inliers = 20;
   double frame_to_frame_radius_px = 20.0;
@@ -276,6 +286,7 @@ struct FrameResult {
                                        // (SlamOptions::reloc_probation_s); its frames are lost
   bool segment_start = false;       // tracking re-started here in unmapped space (SlamOptions::bridge)
   bool frame_to_frame = false;      // tracked on the previous frame's keypoints (SlamOptions::frame_to_frame)
+  bool coasted = false;             // lost, kept at the motion model's prediction (SlamOptions::coast)
   bool backtracked = false;         // tracked afterwards, in reverse from where tracking resumed (SlamOptions::backtrack)
   Pose3 T_w_c = Pose3::Identity();  // as tracked (valid when state == kTracking)
   int reference_keyframe = -1;      // the frame's pose is kept relative to this keyframe
