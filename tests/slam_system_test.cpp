@@ -693,6 +693,77 @@ TEST_F(SlamRun, TurnsOnTheSpotAreTrackedFrameToFrame) {
   EXPECT_LE(off.rmse, 0.01 * gt.PathLength());
 }
 
+// Coasting (SlamOptions::coast), on the case it is for: seq03 (seed 1, 30 frames/s,
+// 4 samples a pixel, the first 24 s). At 21.9 s one marker alone tracks the camera, 0.6 m
+// from a blank wall, as it turns into the corridor; the frame after the marker has left
+// the view sees the corridor's lights and floor (354 keypoints), the frame before had 45
+// and frame-to-frame tracking found nothing to match. Coasted at the prediction, that
+// frame gives the next one its keypoints: the track goes on into the corridor (every
+// frame to 24 s when this was written); without, it is lost there for good. The frames
+// it adds are held to the ground truth.
+TEST_F(SlamRun, ACoastedFrameCarriesTheTrackPastABlankWall) {
+  const std::string scene_path = mhslam::testing::SourcePath("scenes/seq03.yaml");
+  const std::string text = ReadFile(scene_path);
+  synth::Scene scene = synth::ParseScene(text, scene_path);
+  scene.sensor.grey = true;  // as the suite renders it (mhslam render --grey)
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = mhslam::testing::TestCacheDir() + "/seq03_0-24s_4spp_s1_grey";
+  ro.seed = 1;
+  ro.spp = 4;
+  ro.end_s = 24.0;
+  ro.quiet = true;
+  synth::RenderSequence(scene, text, ro);
+  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  struct Outcome {
+    int coasted = 0, after = 0, after_tracked = 0;
+    Trajectory est;
+  };
+  auto run = [&](bool coast, const std::string& name) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.coast = coast;
+    auto source = OpenSequenceFolder(ro.out_dir);
+    RunSlam(source.get(), o);
+    Outcome r;
+    const nlohmann::json stats = nlohmann::json::parse(ReadFile(o.out_dir + "/stats.json"));
+    const double t0 = stats["frames"][0]["stamp"].get<double>();
+    for (const auto& f : stats["frames"]) {
+      r.coasted += f["coasted"].get<bool>() ? 1 : 0;
+      const double t = f["stamp"].get<double>() - t0;
+      if (t < 21.95) continue;
+      ++r.after;
+      r.after_tracked += f["state"] == "tracking" ? 1 : 0;
+    }
+    r.est = ReadTrajectory(o.out_dir + "/trajectory.txt");
+    return r;
+  };
+  const Outcome on = run(true, "coast_on"), off = run(false, "coast_off");
+  RecordProperty("after_tracked_on", std::to_string(on.after_tracked));
+  RecordProperty("after_tracked_off", std::to_string(off.after_tracked));
+  ASSERT_GT(on.after, 50);
+  EXPECT_EQ(off.coasted, 0);
+  EXPECT_GE(on.coasted, 1);
+  EXPECT_LE(off.after_tracked, on.after / 10) << "the case needs coasting";
+  EXPECT_GE(on.after_tracked, on.after * 8 / 10);
+  // The frames it tracks past the wall, held to the ground truth: the run's error no
+  // more than half again the run's without them (0.280 against 0.267 m when this was
+  // written, 2 % of the 14 m walked: seq03's corridors are worse than 1 % either way),
+  // and none of them far off.
+  const eval::AteResult ate = eval::ComputeAte(gt, on.est, eval::AteOptions{});
+  const eval::AteResult ate_off = eval::ComputeAte(gt, off.est, eval::AteOptions{});
+  RecordProperty("ate_se3_rmse_on", std::to_string(ate.stats.rmse));
+  RecordProperty("ate_se3_rmse_off", std::to_string(ate_off.stats.rmse));
+  EXPECT_LE(ate.stats.rmse, 1.5 * ate_off.stats.rmse);
+  const double t0 = gt.stamps.front();
+  double worst = 0.0;
+  for (size_t k = 0; k < ate.association.size(); ++k) {
+    if (on.est.stamps[ate.association.est_indices[k]] - t0 >= 21.95) worst = std::max(worst, ate.errors[k]);
+  }
+  RecordProperty("worst_after_m", std::to_string(worst));
+  EXPECT_LT(worst, 1.0);
+}
+
 // Tracking backwards (SlamOptions::backtrack): the frames before the map starts (the
 // walk up to a marker big enough to start on) and before each resumption are tracked
 // again, in reverse, against the map the resumption grew. The forward run is the same
