@@ -688,12 +688,7 @@ struct System::Impl {
     const FrameResult& before = results.back();  // carried by markers, next to no points
     if (before.markers_used == 0 || before.inliers >= opt.min_inliers) return false;
     const Pose3 pred = Orthonormalised(*velocity * last_T_c_w);
-    PreviousFrame pf;
-    pf.index = index;
-    pf.features = f;
-    pf.T_c_w = pred;
-    pf.X_w.assign(f.size(), std::nullopt);
-    prev_frame = std::move(pf);
+    KeepPreviousFrame(index, f, pred, {}, {}, -1);
     coasted = Coasted{pred, stamp, *velocity};
     velocity.reset();
     return true;
