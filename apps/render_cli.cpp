@@ -22,13 +22,16 @@ void AddRenderCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("render", "render a scene into a sequence folder with exact ground truth");
   cmd->add_option("SCENE", a->scene, "scene file (scenes/*.yaml)")->required();
   cmd->add_option("-o,--output", a->options.out_dir, "output sequence folder")->required();
-  cmd->add_option("--frames", a->frames, "at most this many frames");
-  cmd->add_option("--fps", a->fps, "frames per second (default: the scene camera's)");
-  cmd->add_option("--seed", a->seed, "noise seed (default: the scene's)");
-  cmd->add_option("--spp", a->spp, "samples per pixel (default: the scene's)");
-  cmd->add_option("--start", a->options.start_s, "first frame time, seconds");
-  cmd->add_option("--end", a->end, "last frame time, seconds (default: the trajectory's end)");
-  cmd->add_option("--png-level", a->options.png_level, "zlib level of the PNG frames (0-9)")->capture_default_str();
+  cmd->add_option("--frames", a->frames, "at most this many frames")->check(CLI::PositiveNumber);
+  cmd->add_option("--fps", a->fps, "frames per second (default: the scene camera's)")->check(CLI::Range(0.1, 1000.0));
+  cmd->add_option("--seed", a->seed, "noise seed (default: the scene's)")->check(CLI::Range(0L, 4294967295L));
+  cmd->add_option("--spp", a->spp, "samples per pixel (default: the scene's)")->check(CLI::Range(1, 64));
+  cmd->add_option("--start", a->options.start_s, "first frame time, seconds")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--end", a->end, "last frame time, seconds (default: the trajectory's end)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--png-level", a->options.png_level, "zlib level of the PNG frames (0-9)")
+      ->check(CLI::Range(0, 9))
+      ->capture_default_str();
   cmd->add_flag("--force", a->options.force, "render even if the folder is up to date");
   cmd->add_flag("--bag", a->options.bag, "also write the frames as a ROS1 bag (sequence.bag, D435 topics)");
   cmd->add_option("--bag-compression", a->options.bag_compression, "the bag's chunks: none, bz2, lz4 (implies --bag)")

@@ -3,8 +3,10 @@
 // cloud that the map evaluation extracts wall planes from (as S-Graphs+ gives the
 // paper's). Each firing has its own time within the sweep and is placed with the true
 // pose of that instant (a perfectly registered map); ranges carry Gaussian noise (truncated
-// at 3.5 sigma, as a real sensor's errors are bounded) and random dropouts. The cloud is thinned to one point per `voxel` cube (the first, in
-// firing order), so long sequences stay small without averaging the noise away.
+// at 3.5 sigma, as a real sensor's errors are bounded) and random dropouts. Past
+// `max_points` expected returns, each return is kept with the probability that brings
+// the cloud to about max_points (seeded, so the same cloud every run): long sequences
+// stay small without averaging the noise away.
 #pragma once
 
 #include <string>

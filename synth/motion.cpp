@@ -286,32 +286,55 @@ void CheckTrajectoryInFreeSpace(const Scene& scene, const SceneGeometry& geometr
   const double z_cam = scene.trajectory.mount_height;
   // camera positions every 2 cm of time-sampled motion (dense enough at walking speed)
   const double dt = 0.02 / std::max(0.3, scene.trajectory.speed);
+  const auto where = [](double t, const Eigen::Vector3d& p) {
+    char at[96];
+    std::snprintf(at, sizeof(at), "at t = %.2f s, camera at (%.2f, %.2f, %.2f) m", t, p.x(), p.y(), p.z());
+    return std::string(at);
+  };
+  // The path first (a wall walked through says so), then the clearance along it.
+  std::vector<std::pair<double, const Space*>> samples;
   Eigen::Vector2d prev = motion.T_w_c(0.0).translation().head<2>();
   for (double t = 0.0; t <= motion.duration() + dt; t += dt) {
     const double tc = std::min(t, motion.duration());
     const Eigen::Vector3d p = motion.T_w_c(tc).translation();
     const Eigen::Vector2d xy = p.head<2>();
-    bool inside = false;
+    const Space* in = nullptr;
     for (const Space& sp : scene.spaces) {
       if (xy.x() >= sp.min.x() && xy.x() <= sp.max.x() && xy.y() >= sp.min.y() && xy.y() <= sp.max.y() &&
           p.z() > 0.0 && p.z() < sp.height) {
-        inside = true;
+        in = &sp;
         break;
       }
     }
-    char at[96];
-    std::snprintf(at, sizeof(at), "at t = %.2f s, camera at (%.2f, %.2f, %.2f) m", tc, p.x(), p.y(), p.z());
-    if (!inside) throw InputError(scene.source, 0, std::string("trajectory leaves the free space ") + at);
+    if (!in) throw InputError(scene.source, scene.LineOf("trajectory"), "trajectory leaves the free space " + where(tc, p));
     for (const WallGeometry& w : geometry.walls) {
       for (const Eigen::Vector4d& r : w.SolidRects()) {
         if (z_cam < r[2] || z_cam > r[3]) continue;
         const Eigen::Vector2d a = w.Point(r[0], 0).head<2>(), b = w.Point(r[1], 0).head<2>();
         if (SegmentsCross(prev, xy, a, b)) {
-          throw InputError(scene.source, 0, "trajectory goes through the wall '" + w.id + "' " + at);
+          throw InputError(scene.source, scene.LineOf("trajectory"), "trajectory goes through the wall '" + w.id + "' " + where(tc, p));
         }
       }
     }
+    samples.emplace_back(tc, in);
     prev = xy;
+  }
+  const std::string clearance = std::to_string(std::lround(kCameraClearance * 100)) + " cm";
+  for (const auto& [t, in] : samples) {
+    const Eigen::Vector3d p = motion.T_w_c(t).translation();
+    if (p.z() < kCameraClearance || p.z() > in->height - kCameraClearance) {
+      throw InputError(scene.source, scene.LineOf("trajectory"), "camera inside geometry: closer than " + clearance +
+                                            " to the floor or ceiling of '" + in->id + "' " + where(t, p));
+    }
+    for (const WallGeometry& w : geometry.walls) {
+      for (const Eigen::Vector4d& r : w.SolidRects()) {
+        const double s = std::clamp((p - w.origin).dot(w.axis), r[0], r[1]), z = std::clamp(p.z(), r[2], r[3]);
+        if ((p - w.Point(s, z)).norm() < kCameraClearance) {
+          throw InputError(scene.source, scene.LineOf("trajectory"),
+                           "camera inside geometry: closer than " + clearance + " to the wall '" + w.id + "' " + where(t, p));
+        }
+      }
+    }
   }
 }
 

@@ -66,8 +66,14 @@ class Motion {
   Pose3 T_body_cam_;
 };
 
+// How close the camera may come to a wall, floor or ceiling surface: at least the
+// walls' half thickness, so that a camera inside a wall is caught.
+inline constexpr double kCameraClearance = 0.05;  // metres
+
 // Throws InputError (naming `scene.source`) when the camera path leaves the union
-// of the spaces or crosses a solid wall (it may pass through door openings).
+// of the spaces, crosses a solid wall (it may pass through door openings), or comes
+// closer than kCameraClearance to a solid wall part, the floor or the ceiling (a
+// camera inside geometry).
 void CheckTrajectoryInFreeSpace(const Scene& scene, const SceneGeometry& geometry, const Motion& motion);
 
 }  // namespace mhslam::synth

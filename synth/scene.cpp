@@ -245,45 +245,48 @@ SceneGeometry BuildGeometry(const Scene& scene) {
 
 namespace {
 
-[[noreturn]] void Fail(const Scene& scene, const std::string& what) { throw InputError(scene.source, 0, what); }
+[[noreturn]] void Fail(const Scene& scene, int line, const std::string& what) { throw InputError(scene.source, line, what); }
+[[noreturn]] void Fail(const Scene& scene, const std::string& block, const std::string& what) {
+  Fail(scene, scene.LineOf(block), what);
+}
 
 bool Overlap(double a0, double a1, double b0, double b1) { return a0 < b1 && b0 < a1; }
 
 }  // namespace
 
 void Scene::Check() const {
-  if (spaces.empty()) Fail(*this, "the scene has no spaces");
+  if (spaces.empty()) Fail(*this, "spaces", "the scene has no spaces");
   std::set<std::string> ids;
   for (const Space& sp : spaces) {
     const std::string where = "space '" + sp.id + "': ";
-    if (sp.id.empty() || sp.id.find('/') != std::string::npos) Fail(*this, where + "id must be non-empty, without '/'");
-    if (!ids.insert(sp.id).second) Fail(*this, where + "duplicate space id");
-    if (!(sp.max.x() > sp.min.x() && sp.max.y() > sp.min.y())) Fail(*this, where + "max must exceed min in x and y");
-    if (!(sp.height > 0.5 && sp.height < 20.0)) Fail(*this, where + "height must be in (0.5, 20) m, got " + Fmt(sp.height));
+    if (sp.id.empty() || sp.id.find('/') != std::string::npos) Fail(*this, sp.line, where + "id must be non-empty, without '/'");
+    if (!ids.insert(sp.id).second) Fail(*this, sp.line, where + "duplicate space id");
+    if (!(sp.max.x() > sp.min.x() && sp.max.y() > sp.min.y())) Fail(*this, sp.line, where + "max must exceed min in x and y");
+    if (!(sp.height > 0.5 && sp.height < 20.0)) Fail(*this, sp.line, where + "height must be in (0.5, 20) m, got " + Fmt(sp.height));
     for (const std::string* m : {&sp.materials.walls, &sp.materials.floor, &sp.materials.ceiling, &sp.materials.wall[0],
                                  &sp.materials.wall[1], &sp.materials.wall[2], &sp.materials.wall[3]}) {
-      if (!m->empty() && !FindMaterial(*m)) Fail(*this, where + "unknown material '" + *m + "'");
+      if (!m->empty() && !FindMaterial(*m)) Fail(*this, sp.line, where + "unknown material '" + *m + "'");
     }
     for (const Door& door : sp.doors) {
       const bool along_x = door.wall == WallSide::kSouth || door.wall == WallSide::kNorth;
       const double lo = along_x ? sp.min.x() : sp.min.y(), hi = along_x ? sp.max.x() : sp.max.y();
-      if (!(door.width > 0.3 && door.height > 0.5)) Fail(*this, where + "a door must be wider than 0.3 m and higher than 0.5 m");
+      if (!(door.width > 0.3 && door.height > 0.5)) Fail(*this, door.line, where + "a door must be wider than 0.3 m and higher than 0.5 m");
       if (door.along - 0.5 * door.width < lo - 1e-9 || door.along + 0.5 * door.width > hi + 1e-9) {
-        Fail(*this, where + "door at " + Fmt(door.along) + " (width " + Fmt(door.width) + ") is off its " +
+        Fail(*this, door.line, where + "door at " + Fmt(door.along) + " (width " + Fmt(door.width) + ") is off its " +
                         WallSideName(door.wall) + " wall [" + Fmt(lo) + ", " + Fmt(hi) + "]");
       }
-      if (door.height > sp.height) Fail(*this, where + "door higher than the space");
+      if (door.height > sp.height) Fail(*this, door.line, where + "door higher than the space");
     }
   }
   for (const Material& m : materials) {
     if (!(m.tile_m > 0.0) || !(m.contrast >= 0.0) || (m.color.array() < 0.0).any() || (m.color.array() > 1.0).any()) {
-      Fail(*this, "material '" + m.name + "': tile_m must be > 0, contrast >= 0, color in [0, 1]");
+      Fail(*this, m.line, "material '" + m.name + "': tile_m must be > 0, contrast >= 0, color in [0, 1]");
     }
   }
   const auto dict = FindArucoDictionary(marker_options.dictionary);
-  if (!dict) Fail(*this, "markers: unknown dictionary '" + marker_options.dictionary + "'");
+  if (!dict) Fail(*this, "markers", "markers: unknown dictionary '" + marker_options.dictionary + "'");
   if (!(marker_options.margin_cells >= 1.5)) {
-    Fail(*this, "markers: margin_cells must be >= 1.5 (OpenCV 4.6 misses many markers with 1 cell on grey walls)");
+    Fail(*this, "markers", "markers: margin_cells must be >= 1.5 (OpenCV 4.6 misses many markers with 1 cell on grey walls)");
   }
   const SceneGeometry g = BuildGeometry(*this);
   std::set<int> marker_ids;
@@ -291,22 +294,22 @@ void Scene::Check() const {
   for (const Marker& m : markers) {
     const std::string where = "marker " + std::to_string(m.id) + ": ";
     if (m.id < 0 || m.id >= dict->size) {
-      Fail(*this, where + "id outside " + marker_options.dictionary + " (0.." + std::to_string(dict->size - 1) + ")");
+      Fail(*this, m.line, where + "id outside " + marker_options.dictionary + " (0.." + std::to_string(dict->size - 1) + ")");
     }
-    if (!marker_ids.insert(m.id).second) Fail(*this, where + "duplicate marker id");
-    if (!(m.size > 0.02 && m.size < 2.0)) Fail(*this, where + "size must be in (0.02, 2) m");
+    if (!marker_ids.insert(m.id).second) Fail(*this, m.line, where + "duplicate marker id");
+    if (!(m.size > 0.02 && m.size < 2.0)) Fail(*this, m.line, where + "size must be in (0.02, 2) m");
     const WallGeometry* w = g.FindWall(m.wall);
-    if (!w) Fail(*this, where + "unknown wall '" + m.wall + "' (expected space_id/south|north|west|east)");
-    if (w->open) Fail(*this, where + "wall '" + m.wall + "' is open (no wall there)");
+    if (!w) Fail(*this, m.line, where + "unknown wall '" + m.wall + "' (expected space_id/south|north|west|east)");
+    if (w->open) Fail(*this, m.line, where + "wall '" + m.wall + "' is open (no wall there)");
     const double half = 0.5 * m.size * (1.0 + 2.0 * marker_options.margin_cells / cells);  // with margin
     const double s = m.along - w->axis.dot(w->origin);
     if (s - half < 0.0 || s + half > w->length || m.height - half < 0.0 || m.height + half > w->height) {
-      Fail(*this, where + "off its wall '" + m.wall + "' (centre " + Fmt(s) + " m along, " + Fmt(m.height) +
+      Fail(*this, m.line, where + "off its wall '" + m.wall + "' (centre " + Fmt(s) + " m along, " + Fmt(m.height) +
                       " m up; the wall is " + Fmt(w->length) + " x " + Fmt(w->height) + " m)");
     }
     for (const Eigen::Vector4d& o : w->openings) {
       if (Overlap(s - half, s + half, o[0], o[1]) && Overlap(m.height - half, m.height + half, o[2], o[3])) {
-        Fail(*this, where + "lies in a door opening of '" + m.wall + "'");
+        Fail(*this, m.line, where + "lies in a door opening of '" + m.wall + "'");
       }
     }
     for (const Marker& other : markers) {
@@ -314,54 +317,74 @@ void Scene::Check() const {
       const double oh = 0.5 * other.size * (1.0 + 2.0 * marker_options.margin_cells / cells);
       const double os = other.along - w->axis.dot(w->origin);
       if (Overlap(s - half, s + half, os - oh, os + oh) && Overlap(m.height - half, m.height + half, other.height - oh, other.height + oh)) {
-        Fail(*this, where + "overlaps marker " + std::to_string(other.id) + " on '" + m.wall + "'");
+        Fail(*this, m.line, where + "overlaps marker " + std::to_string(other.id) + " on '" + m.wall + "'");
       }
     }
   }
   std::set<int> room_ids;
   for (const Room& r : rooms) {
     const std::string where = "room " + std::to_string(r.id) + " ('" + r.name + "'): ";
-    if (!room_ids.insert(r.id).second) Fail(*this, where + "duplicate room id");
+    if (!room_ids.insert(r.id).second) Fail(*this, r.line, where + "duplicate room id");
     std::vector<const WallGeometry*> ws;
     for (const std::string& id : r.walls) {
       const WallGeometry* w = g.FindWall(id);
-      if (!w) Fail(*this, where + "unknown wall '" + id + "'");
+      if (!w) Fail(*this, r.line, where + "unknown wall '" + id + "'");
       ws.push_back(w);
     }
     if (r.kind == RoomKind::kCorridor) {
       if (ws.size() != 2 || ws[0]->normal.dot(ws[1]->normal) > -0.999) {
-        Fail(*this, where + "a corridor needs exactly two parallel, facing walls");
+        Fail(*this, r.line, where + "a corridor needs exactly two parallel, facing walls");
       }
     } else {
       int xs = 0, ys = 0;
       for (const WallGeometry* w : ws) (std::abs(w->normal.x()) > 0.5 ? xs : ys)++;
-      if (ws.size() != 4 || xs != 2 || ys != 2) Fail(*this, where + "a room needs four walls, two facing pairs");
+      if (ws.size() != 4 || xs != 2 || ys != 2) Fail(*this, r.line, where + "a room needs four walls, two facing pairs");
     }
   }
   camera.calibration.Check(source + " (camera)");
-  if (!(camera.exposure_s > 0.0 && camera.exposure_s < 0.5)) Fail(*this, "camera: exposure_s must be in (0, 0.5) s");
+  if (!(camera.exposure_s > 0.0 && camera.exposure_s < 0.5)) Fail(*this, "camera", "camera: exposure_s must be in (0, 0.5) s");
   if (!(camera.readout_s >= 0.0 && camera.readout_s < 1.0 / camera.calibration.fps)) {
-    Fail(*this, "camera: readout_s must be in [0, 1/fps) s");
+    Fail(*this, "camera", "camera: readout_s must be in [0, 1/fps) s");
   }
-  if (render.spp < 1 || render.spp > 64) Fail(*this, "render: spp must be in 1..64");
+  if (render.spp < 1 || render.spp > 64) Fail(*this, "render", "render: spp must be in 1..64");
   if (!(sensor.gamma > 0.0) || !(sensor.full_well_e > 0.0) || !(sensor.read_noise_e >= 0.0) ||
       !(sensor.vignetting >= 0.0 && sensor.vignetting < 1.0) || !(sensor.gain > 0.0)) {
-    Fail(*this, "sensor: gamma, gain and full_well_e must be > 0, read_noise_e >= 0, vignetting in [0, 1)");
+    Fail(*this, "sensor", "sensor: gamma, gain and full_well_e must be > 0, read_noise_e >= 0, vignetting in [0, 1)");
   }
+  const LightingOptions& l = lighting;
+  if (!(l.ambient >= 0.0) || !(l.fixture_spacing >= 0.0) || !(l.fixture_intensity >= 0.0)) {
+    Fail(*this, "lighting", "lighting: ambient, fixture_spacing (0: no fixtures) and fixture_intensity must be >= 0");
+  }
+  for (size_t i = 0; i < l.lights.size(); ++i) {
+    if (!(l.lights[i].intensity >= 0.0) || !l.lights[i].position.allFinite()) {
+      Fail(*this, "lighting", "lighting: light " + std::to_string(i + 1) + ": intensity must be >= 0 and the position finite");
+    }
+  }
+  const LidarOptions& ld = lidar;
+  if (ld.channels < 1 || ld.channels > 256) Fail(*this, "lidar", "lidar: channels must be in 1..256, got " + std::to_string(ld.channels));
+  if (!(ld.fov_deg >= 0.0 && ld.fov_deg < 180.0)) Fail(*this, "lidar", "lidar: fov_deg must be in [0, 180), got " + Fmt(ld.fov_deg));
+  if (!(ld.azimuth_step_deg >= 0.01 && ld.azimuth_step_deg <= 45.0)) {
+    Fail(*this, "lidar", "lidar: azimuth_step_deg must be in [0.01, 45], got " + Fmt(ld.azimuth_step_deg));
+  }
+  if (!(ld.rate_hz > 0.0 && ld.rate_hz <= 100.0)) Fail(*this, "lidar", "lidar: rate_hz must be in (0, 100], got " + Fmt(ld.rate_hz));
+  if (!(ld.range_noise >= 0.0 && ld.range_noise < 1.0)) Fail(*this, "lidar", "lidar: range_noise must be in [0, 1) m, got " + Fmt(ld.range_noise));
+  if (!(ld.dropout >= 0.0 && ld.dropout < 1.0)) Fail(*this, "lidar", "lidar: dropout must be in [0, 1), got " + Fmt(ld.dropout));
+  if (!(ld.max_range > 0.0)) Fail(*this, "lidar", "lidar: max_range must be > 0 m, got " + Fmt(ld.max_range));
+  if (!(ld.height > 0.0)) Fail(*this, "lidar", "lidar: height must be > 0 m, got " + Fmt(ld.height));
   const TrajectoryOptions& t = trajectory;
-  if (t.waypoints.empty() || !t.waypoints.front().xy) Fail(*this, "trajectory: the first waypoint must be a position (xy)");
+  if (t.waypoints.empty() || !t.waypoints.front().xy) Fail(*this, "trajectory", "trajectory: the first waypoint must be a position (xy)");
   if (!(t.speed > 0.0 && t.speed < 5.0) || !(t.acceleration > 0.0) || !(t.yaw_rate_deg > 0.0)) {
-    Fail(*this, "trajectory: speed must be in (0, 5) m/s, acceleration and yaw_rate_deg > 0");
+    Fail(*this, "trajectory", "trajectory: speed must be in (0, 5) m/s, acceleration and yaw_rate_deg > 0");
   }
   for (size_t i = 0; i < t.waypoints.size(); ++i) {
     const Waypoint& w = t.waypoints[i];
     const int kinds = (w.xy ? 1 : 0) + (w.turn_deg ? 1 : 0) + (w.pause_s ? 1 : 0);
-    if (kinds != 1) Fail(*this, "trajectory: waypoint " + std::to_string(i + 1) + " must have exactly one of xy, turn_deg, pause_s");
-    if (w.speed && !(*w.speed > 0.0 && *w.speed < 5.0)) Fail(*this, "trajectory: waypoint " + std::to_string(i + 1) + ": speed must be in (0, 5) m/s");
-    if (w.pause_s && !(*w.pause_s >= 0.0)) Fail(*this, "trajectory: waypoint " + std::to_string(i + 1) + ": pause_s must be >= 0");
+    if (kinds != 1) Fail(*this, w.line, "trajectory: waypoint " + std::to_string(i + 1) + " must have exactly one of xy, turn_deg, pause_s");
+    if (w.speed && !(*w.speed > 0.0 && *w.speed < 5.0)) Fail(*this, w.line, "trajectory: waypoint " + std::to_string(i + 1) + ": speed must be in (0, 5) m/s");
+    if (w.pause_s && !(*w.pause_s >= 0.0)) Fail(*this, w.line, "trajectory: waypoint " + std::to_string(i + 1) + ": pause_s must be >= 0");
   }
-  if (!(t.mount_height > 0.05)) Fail(*this, "trajectory: mount_height must be > 0.05 m");
-  if (!(duration_s >= 0.0)) Fail(*this, "duration_s must be >= 0");
+  if (!(t.mount_height > 0.05)) Fail(*this, "trajectory", "trajectory: mount_height must be > 0.05 m");
+  if (!(duration_s >= 0.0)) Fail(*this, "duration_s", "duration_s must be >= 0");
 }
 
 }  // namespace mhslam::synth

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -34,6 +35,7 @@ const char* TextureFamilyName(TextureFamily family);
 std::optional<TextureFamily> ParseTextureFamily(const std::string& name);
 
 struct Material {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   std::string name;
   TextureFamily family = TextureFamily::kPlaster;
   Eigen::Vector3d color{0.72, 0.71, 0.68};  // linear RGB albedo in [0, 1]
@@ -43,6 +45,7 @@ struct Material {
 };
 
 struct Door {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   WallSide wall = WallSide::kNorth;
   double along = 0.0;   // metres: world coordinate of the door's centre along the wall axis
   double width = 0.9;   // metres
@@ -61,6 +64,7 @@ struct SpaceMaterials {
 enum class SpaceKind { kCorridor, kRoom, kLanding };
 
 struct Space {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   std::string id;
   SpaceKind kind = SpaceKind::kRoom;
   Eigen::Vector2d min = Eigen::Vector2d::Zero(), max = Eigen::Vector2d::Ones();  // metres
@@ -71,6 +75,7 @@ struct Space {
 };
 
 struct Marker {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   int id = 0;
   std::string wall;        // "space_id/side"
   double along = 0.0;      // metres: world coordinate of the centre along the wall axis
@@ -81,6 +86,7 @@ struct Marker {
 enum class RoomKind { kCorridor, kRoom };  // two labelled parallel walls / four walls
 
 struct Room {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   int id = 0;
   std::string name;
   RoomKind kind = RoomKind::kCorridor;
@@ -131,6 +137,7 @@ struct RenderOptions {
 };
 
 struct Waypoint {
+  int line = 0;  // in the scene file, for messages (0: unknown)
   // Exactly one of: a position to walk to, a turn on the spot, a pause.
   std::optional<Eigen::Vector2d> xy;  // metres
   std::optional<double> turn_deg;     // degrees, + = counter-clockwise (left)
@@ -184,6 +191,11 @@ struct Scene {
   RenderOptions render;
   TrajectoryOptions trajectory;
   LidarOptions lidar;
+  std::map<std::string, int> lines;  // line of each top-level block in the file ("lidar": 40)
+  int LineOf(const std::string& block) const {
+    const auto it = lines.find(block);
+    return it == lines.end() ? 0 : it->second;
+  }
   double duration_s = 0.0;        // 0: the trajectory's own duration
 
   const Material* FindMaterial(const std::string& name) const;

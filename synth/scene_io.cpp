@@ -16,9 +16,15 @@ namespace {
 
 using Node = YamlMap;
 
+int LineOf(const Node& n) {
+  const YAML::Mark mark = n.yaml().Mark();
+  return mark.line >= 0 ? mark.line + 1 : 0;
+}
+
 Material ReadMaterial(Node n) {
   n.ExpectMap();
   Material m;
+  m.line = LineOf(n);
   m.name = n.Required<std::string>("name");
   n.GetEnum<TextureFamily>("family", &m.family, ParseTextureFamily, "plaster, posters, door, brick, wood, noise, ceiling, tiles, panelling, speckle");
   n.Get("color", &m.color);
@@ -32,6 +38,7 @@ Material ReadMaterial(Node n) {
 Space ReadSpace(Node n) {
   n.ExpectMap();
   Space s;
+  s.line = LineOf(n);
   s.id = n.Required<std::string>("id");
   n.GetEnum<SpaceKind>("kind", &s.kind, [](const std::string& k) -> std::optional<SpaceKind> {
     if (k == "corridor") return SpaceKind::kCorridor;
@@ -63,6 +70,7 @@ Space ReadSpace(Node n) {
     for (Node d : n.Items("doors")) {
       d.ExpectMap();
       Door door;
+      door.line = LineOf(d);
       const std::string side = d.Required<std::string>("wall");
       const auto w = ParseWallSide(side);
       if (!w) d.Fail(d.Raw("wall"), "wall", "'" + side + "' is not one of south, north, west, east");
@@ -80,6 +88,7 @@ Space ReadSpace(Node n) {
 
 Waypoint ReadWaypoint(Node n) {
   Waypoint w;
+  w.line = LineOf(n);
   if (n.yaml().IsSequence()) {  // shorthand: [x, y]
     w.xy = n.Convert<Eigen::Vector2d>(n.yaml(), "");
     return w;
@@ -119,6 +128,10 @@ Scene ReadScene(const YAML::Node& root, const std::string& name) {
   Scene scene;
   scene.source = name;
   scene.name = top.Required<std::string>("name");
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    const YAML::Mark mark = it->first.Mark();
+    if (mark.line >= 0) scene.lines[it->first.Scalar()] = mark.line + 1;
+  }
   top.Get("duration_s", &scene.duration_s);
   scene.materials = DefaultMaterials();
   if (top.Has("materials")) {
@@ -138,6 +151,7 @@ Scene ReadScene(const YAML::Node& root, const std::string& name) {
       for (Node e : m.Items("list")) {
         e.ExpectMap();
         Marker marker;
+        marker.line = LineOf(e);
         marker.size = scene.marker_options.size;
         marker.id = e.Required<int>("id");
         marker.wall = e.Required<std::string>("wall");
@@ -154,6 +168,7 @@ Scene ReadScene(const YAML::Node& root, const std::string& name) {
     for (Node r : top.Items("rooms")) {
       r.ExpectMap();
       Room room;
+      room.line = LineOf(r);
       room.id = r.Required<int>("id");
       r.Get("name", &room.name);
       r.GetEnum<RoomKind>("kind", &room.kind, [](const std::string& k) -> std::optional<RoomKind> {

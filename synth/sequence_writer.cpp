@@ -254,6 +254,10 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
 
   const Renderer renderer(scene, geometry);
   Trajectory gt;
+  // With a rolling shutter, the truth at the exposure midpoints of each frame's first,
+  // centre and last rows (row r at t + (r - (H-1)/2) readout_s / (H-1)).
+  const double readout = scene.sensor.rolling_shutter ? scene.camera.readout_s : 0.0;
+  Trajectory gt_rows;
   std::string images_txt = "# timestamp [s] image path (relative to this folder)\n";
   double trace = 0, shade = 0, sensor = 0, render_wall = 0;
   uint64_t rays = 0;
@@ -278,6 +282,11 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
       if (bag) bag->Write(stamp_s, image, T_w_c);
       writer.Push((tmp / name).string(), std::move(image));
       gt.Append(stamp_s, T_w_c);
+      if (readout > 0.0) {
+        gt_rows.Append(stamp_s - 0.5 * readout, motion.T_w_c(t - 0.5 * readout));
+        gt_rows.Append(stamp_s, T_w_c);
+        gt_rows.Append(stamp_s + 0.5 * readout, motion.T_w_c(t + 0.5 * readout));
+      }
       std::string stamp;
       AppendDouble(&stamp, stamp_s);
       images_txt += stamp + " " + name + "\n";
@@ -289,6 +298,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   }
   WriteFileAtomic((tmp / "images.txt").string(), images_txt);
   WriteTrajectory((tmp / "groundtruth.txt").string(), gt, TrajectoryFormat::kTum);
+  if (readout > 0.0) WriteTrajectory((tmp / "groundtruth_rows.txt").string(), gt_rows, TrajectoryFormat::kTum);
   LidarStats lidar;
   if (scene.lidar.enabled) {
     const double t_last = o.start_s + (n_frames - 1) / fps;

@@ -147,5 +147,68 @@ TEST(CliRender, WritesTheSequenceFolderAndReusesIt) {
   EXPECT_THAT(err, HasSubstr("bad.yaml"));
 }
 
+// Ctrl-C in the middle of a render leaves no folder under the output's name: what is
+// left is the temporary one (OUT.tmp.PID, no render.json), and the next render is whole.
+TEST(CliRender, AnInterruptedRenderLeavesNoFolderThatLooksComplete) {
+  TempDir tmp;
+  const std::string scene = Quoted(mhslam::testing::SourcePath("scenes/marker_wall_small.yaml"));
+  const std::string out = tmp.File("seq");
+  const std::string cmd = "timeout -s INT 2 '" + mhslam::testing::CliBinary() + "' render " + scene + " -o " + Quoted(out) +
+                          " --spp 1 -q >/dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 124);  // timeout's: interrupted, not finished within 2 s
+  EXPECT_FALSE(std::filesystem::exists(out));
+  int partial = 0;
+  for (const auto& e : std::filesystem::directory_iterator(tmp.path())) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("seq", 0) != 0) continue;
+    EXPECT_THAT(name, HasSubstr(".tmp."));
+    EXPECT_FALSE(std::filesystem::exists(e.path() / "render.json"));
+    ++partial;
+  }
+  EXPECT_EQ(partial, 1);
+  std::string stdout_text, err;
+  ASSERT_EQ(RunCli("render " + scene + " -o " + Quoted(out) + " --frames 3 --spp 1 -q", &stdout_text, &err), 0) << err;
+  EXPECT_TRUE(std::filesystem::exists(out + "/render.json"));
+}
+
+// --start/--end/--fps/--seed pick the frames and the noise; impossible values are errors
+// that name the flag, not silently the scene's defaults.
+TEST(CliRender, FlagsPickTheFramesAndImpossibleValuesAreErrors) {
+  TempDir tmp;
+  const std::string scene = Quoted(mhslam::testing::SourcePath("scenes/marker_wall_small.yaml"));
+  const std::string out = tmp.File("seq");
+  std::string stdout_text, err;
+  ASSERT_EQ(RunCli("render " + scene + " -o " + Quoted(out) + " --start 1 --end 1.2 --fps 10 --seed 7 --spp 1 -q", &stdout_text, &err), 0)
+      << err;
+  const Trajectory gt = ReadTrajectory(out + "/groundtruth.txt");
+  ASSERT_EQ(gt.size(), 3u);  // 1.0, 1.1, 1.2 s
+  EXPECT_NEAR(gt.stamps[0], 1700000001.0, 1e-6);
+  EXPECT_NEAR(gt.stamps[2] - gt.stamps[0], 0.2, 1e-6);
+  nlohmann::json render;
+  std::ifstream(out + "/render.json") >> render;
+  EXPECT_EQ(render.value("seed", -1), 7);
+  // the rolling shutter's rows (20 ms readout): the first, centre and last rows' truth
+  const Trajectory rows = ReadTrajectory(out + "/groundtruth_rows.txt");
+  ASSERT_EQ(rows.size(), 9u);
+  for (size_t f = 0; f < 3; ++f) {
+    EXPECT_NEAR(rows.stamps[3 * f] - gt.stamps[f], -0.01, 1e-6);  // a stamp of 1.7e9 s is good to ~1e-7 s
+    EXPECT_NEAR(rows.stamps[3 * f + 1], gt.stamps[f], 1e-6);
+    EXPECT_NEAR(rows.stamps[3 * f + 2] - gt.stamps[f], 0.01, 1e-6);
+    EXPECT_NEAR((rows.positions[3 * f + 1] - gt.positions[f]).norm(), 0.0, 1e-6);
+    EXPECT_GT((rows.positions[3 * f + 2] - rows.positions[3 * f]).norm(), 1e-4);  // it moves
+  }
+  for (const char* flags : {"--fps 0", "--frames 0", "--spp 0", "--spp 65", "--seed -5", "--start -1", "--png-level 12"}) {
+    SCOPED_TRACE(flags);
+    const std::string flag = std::string(flags).substr(0, std::string(flags).find(' '));
+    EXPECT_EQ(RunCli("render " + scene + " -o " + Quoted(tmp.File("bad")) + " " + flags + " -q", &stdout_text, &err), 2);
+    EXPECT_THAT(err, HasSubstr(flag));
+    EXPECT_FALSE(std::filesystem::exists(tmp.File("bad")));
+  }
+  EXPECT_EQ(RunCli("render " + scene + " -o " + Quoted(tmp.File("bad")) + " --start 1 --end 0.5 -q", &stdout_text, &err), 2);
+  EXPECT_THAT(err, HasSubstr("--start/--end"));
+}
+
 }  // namespace
 }  // namespace mhslam

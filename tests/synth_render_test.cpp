@@ -35,9 +35,15 @@ std::vector<Detection> Detect(const cv::Mat& image, const std::string& dictionar
   return out;
 }
 
+// The pinhole projection, through OpenCV's lens model when the camera has distortion.
 Eigen::Vector2d Project(const CameraCalibration& k, const Pose3& T_w_c, const Eigen::Vector3d& p_w) {
   const Eigen::Vector3d p_c = T_w_c.inverse() * p_w;
-  return {k.fx * p_c.x() / p_c.z() + k.cx, k.fy * p_c.y() / p_c.z() + k.cy};
+  if (!k.HasDistortion()) return {k.fx * p_c.x() / p_c.z() + k.cx, k.fy * p_c.y() / p_c.z() + k.cy};
+  const cv::Matx33d K(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  std::vector<cv::Point3d> in{{p_c.x(), p_c.y(), p_c.z()}};
+  std::vector<cv::Point2d> out;
+  cv::projectPoints(in, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, std::vector<double>(k.distortion.begin(), k.distortion.end()), out);
+  return {out[0].x, out[0].y};
 }
 
 // Is the whole marker in view, facing the camera, unoccluded, and at least `min_side_px` large?
@@ -63,8 +69,9 @@ bool FullyVisible(const Scene& scene, const Renderer& renderer, const MarkerGeom
 
 Scene LoadSmallScene() { return LoadScene(mhslam::testing::SourcePath("scenes/marker_wall_small.yaml")); }
 
-TEST(SynthRender, TrueCornersMatchArucoDetectionsWithoutNoise) {
-  Scene scene = LoadSmallScene();
+// Corner RMS (px) of the fully visible markers' ArUco detections against their true
+// projections, with noise, blur and the rolling shutter off.
+void ExpectTrueCornersDetected(Scene scene) {
   scene.sensor.enabled = false;
   scene.sensor.motion_blur = false;
   scene.sensor.rolling_shutter = false;
@@ -103,6 +110,16 @@ TEST(SynthRender, TrueCornersMatchArucoDetectionsWithoutNoise) {
   const double rms = std::sqrt(sse / corners);
   std::printf("corner RMS %.3f px over %d corners; %d of %d fully visible markers detected\n", rms, corners, found, visible);
   EXPECT_LE(rms, 0.3) << "over " << corners << " corners";
+}
+
+TEST(SynthRender, TrueCornersMatchArucoDetectionsWithoutNoise) { ExpectTrueCornersDetected(LoadSmallScene()); }
+
+// The same through a lens with radial and tangential distortion (k1 k2 p1 p2 k3): the
+// renderer's rays follow the calibration's model, the way OpenCV projects.
+TEST(SynthRender, TrueCornersMatchArucoDetectionsThroughLensDistortion) {
+  Scene scene = LoadSmallScene();
+  scene.camera.calibration.distortion = {-0.12, 0.06, 0.0008, -0.0006, 0.0};
+  ExpectTrueCornersDetected(scene);
 }
 
 TEST(SynthRender, MarkersWithin3mAreDetectedWithTheSensorModelOn) {

@@ -132,6 +132,38 @@ TEST(Scenes, BadScenesNameFileLineAndWhat) {
   ExpectSceneError(Replace(kRoom, "name: test_room", "name: test_room\nmarkers_x: 1"), "unknown key");
 }
 
+// The semantic checks name the line of the list item or block they are about.
+TEST(Scenes, SemanticErrorsNameTheLineOfTheirItem) {
+  ExpectSceneError(Replace(kRoom, "along: 2.0, height: 1.5", "along: 3.98, height: 1.5"), "marker 5: off its wall", 13);
+  ExpectSceneError(Replace(kRoom, "{id: 6,", "{id: 5,"), "duplicate marker id", 14);
+  ExpectSceneError(Replace(kRoom, "kind: room, walls: [room/north, room/south, room/west, room/east]", "kind: room, walls: [room/north, room/south]"),
+                   "four walls", 16);
+  ExpectSceneError(Replace(kRoom, "{wall: east, along: 1.5, width: 0.9}", "{wall: east, along: 2.9, width: 0.9}"),
+                   "is off its east wall", 7);
+  ExpectSceneError(Replace(kRoom, "  - id: hall", "  - id: room"), "duplicate space id", 8);
+  ExpectSceneError(Replace(kRoom, "    - [3.0, 1.5]", "    - {turn_deg: 90, pause_s: 1}"), "waypoint 2 must have exactly one", 20);
+  // options blocks: the block's line
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "lidar:\n  channels: 0\ntrajectory:\n"), "lidar: channels must be in 1..256", 17);
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "lidar: {dropout: 1.5}\ntrajectory:\n"), "lidar: dropout must be in [0, 1)", 17);
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "lidar: {range_noise: -0.5}\ntrajectory:\n"), "range_noise", 17);
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "lighting: {ambient: -1}\ntrajectory:\n"), "lighting: ambient", 17);
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "lighting:\n  fixture_spacing: -2\ntrajectory:\n"), "fixture_spacing", 17);
+}
+
+// A camera may not sit in a wall (the room's south wall surface is 5 cm inside its plan
+// line y = 0) nor touch the floor or the ceiling, though its path crosses no surface.
+TEST(Scenes, ACameraInsideGeometryIsAnError) {
+  const std::string along_wall = Replace(Replace(kRoom, "    - [1.0, 1.5]", "    - [0.5, 0.03]"), "    - [3.0, 1.5]", "    - [3.0, 0.03]");
+  ExpectSceneError(Replace(along_wall, "trajectory:\n", "trajectory:\n  mount_forward: 0\n"),
+                   "camera inside geometry: closer than 5 cm to the wall 'room/south'", 17);
+  ExpectSceneError(Replace(kRoom, "trajectory:\n", "trajectory:\n  mount_height: 2.56\n"),
+                   "camera inside geometry: closer than 5 cm to the floor or ceiling of 'room'", 17);
+  // 10 cm from the wall's surface is fine
+  EXPECT_NO_THROW(ParseScene(Replace(Replace(Replace(kRoom, "    - [1.0, 1.5]", "    - [0.5, 0.15]"), "    - [3.0, 1.5]", "    - [3.0, 0.15]"),
+                                     "trajectory:\n", "trajectory:\n  mount_forward: 0\n"),
+                             "ok.yaml"));
+}
+
 // A texture lookup is the bilinear blend of the four texels around (u, v) of the level
 // its footprint selects, to the bit, whatever the memory layout (blocks of texels), for
 // a tiled power-of-two texture and a clamped one whose sides are no multiple of the
@@ -213,6 +245,53 @@ TEST(Motion, SmoothAndThroughTheWaypoints) {
   const Pose3 cam = m.T_w_c(0.5);
   EXPECT_GT(cam.linear().col(2).x(), 0.99);
   EXPECT_LT(cam.linear().col(1).z(), -0.99);
+}
+
+// A pause holds the body still where it was (no trot either); walking at full speed the
+// body bobs by trot_amplitude twice a gait cycle and rolls by trot_roll_deg once.
+TEST(Motion, PausesHoldStillAndTheTrotBobsAtItsFrequency) {
+  TrajectoryOptions o;
+  o.waypoints.resize(4);
+  o.waypoints[0].xy = Eigen::Vector2d(0, 0);
+  o.waypoints[1].xy = Eigen::Vector2d(6, 0);
+  o.waypoints[2].pause_s = 2.0;
+  o.waypoints[3].xy = Eigen::Vector2d(12, 0);
+  const Motion m(o);
+  const double dt = 1e-3;
+  double still = 0.0;  // seconds at the pause's place, not moving
+  for (double t = dt; t <= m.duration(); t += dt) {
+    const Pose3 a = m.T_w_body(t - dt), b = m.T_w_body(t);
+    if ((b.translation() - a.translation()).norm() < 1e-12 && (b.linear() - a.linear()).norm() < 1e-12) {
+      EXPECT_THAT(b.translation(), testing::IsNearMatrix(Eigen::Vector3d(6, 0, 0), 1e-9)) << t;
+      still += dt;
+    }
+  }
+  EXPECT_NEAR(still, 2.0, 0.01);
+  // the middle of the first straight, at full speed: 2 s of bob and roll
+  double z_min = 1e9, z_max = -1e9, roll_max = 0.0;
+  int z_ups = 0, roll_ups = 0;
+  double z_prev = 0.0, roll_prev = 0.0;
+  const double t0 = 0.5 * 6.0 / o.speed;
+  for (double t = t0; t < t0 + 2.0; t += dt) {
+    ASSERT_NEAR(m.Speed(t), o.speed, 1e-9);
+    const Pose3 T = m.T_w_body(t);
+    const double z = T.translation().z();
+    const double roll = std::asin(std::clamp(T.linear()(2, 1) / std::cos(std::asin(-T.linear()(2, 0))), -1.0, 1.0));
+    z_min = std::min(z_min, z);
+    z_max = std::max(z_max, z);
+    roll_max = std::max(roll_max, std::abs(roll));
+    if (t > t0) {
+      z_ups += z_prev < 0.0 && z >= 0.0;
+      roll_ups += roll_prev < 0.0 && roll >= 0.0;
+    }
+    z_prev = z;
+    roll_prev = roll;
+  }
+  EXPECT_NEAR(z_max, o.trot_amplitude, 1e-5);
+  EXPECT_NEAR(z_min, -o.trot_amplitude, 1e-5);
+  EXPECT_NEAR(roll_max * 180.0 / M_PI, o.trot_roll_deg, 1e-3);
+  EXPECT_NEAR(z_ups, 2.0 * 2.0 * o.trot_frequency, 1.0);  // 2 s at twice the gait's rate
+  EXPECT_NEAR(roll_ups, 2.0 * o.trot_frequency, 1.0);
 }
 
 TEST(Motion, CornersTurnNoFasterThanTheYawRate) {

@@ -74,6 +74,8 @@ Trajectory MakeTrajectory(size_t n, double t0, double rate_hz, uint32_t seed) {
   return traj;
 }
 
+std::string CliBinary() { return MHSLAM_CLI; }
+
 int RunCli(const std::string& args, std::string* out, std::string* err) {
   TempDir tmp;
   const std::string out_path = tmp.File("stdout"), err_path = tmp.File("stderr");

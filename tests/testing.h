@@ -51,6 +51,8 @@ Trajectory MakeTrajectory(size_t n, double t0 = 1000.0, double rate_hz = 30.0, u
 // Runs the mhslam CLI with `args` (shell-quoted by the caller); returns the exit
 // status and fills stdout/stderr.
 int RunCli(const std::string& args, std::string* out = nullptr, std::string* err = nullptr);
+// The mhslam CLI binary's path (for commands RunCli cannot form).
+std::string CliBinary();
 
 MATCHER_P2(IsNearMatrix, expected, tol, "") {
   const double diff = (arg - expected).cwiseAbs().maxCoeff();
