@@ -8,7 +8,7 @@
 profile: ci
 description: >-
   Reduced forms of the six paper-analog scenes (the first 40 s; seq04 whole, for its
-  two doors) and the two small scenes, 15 frames/s, 1 sample a pixel, seed 1.
+  two doors) and the three small scenes, 15 frames/s, 1 sample a pixel, seed 1.
 seeds: 1
 spp: 1
 variants:
@@ -65,6 +65,19 @@ scenes:
   # walls 0.36 deg / 5.3 cm. With room_max_offset_m: semantic 0.103 m (+37 %), walls only
   # and the paper's factors 0.109 m (+46 %), + point-on-wall 0.079 m; 3 walls of the 3
   # labelled ones reached (4 labelled: office/north's marker is not mapped), none split
+  # 0.176 m 84.6 % (lost at the third corner, 13-16 s) | semantic 0.355 m (+84 % over the
+  # frames both tracked, 96.4 %): its four walls all found (8.3 deg / 11 cm: the map turned
+  # 11-17 deg too little or too much between opposite walls over the corners) and pulled
+  # parallel by the room-structure factor; the scale's 5th percentile 0.70 / 0.30 (0.19 at
+  # the third corner, 15.9 s); the room's centre 6.3 cm. In its own form (30 frames/s,
+  # 4 spp): 0.199 m against 0.177 m (-11 %), both 100 % tracked.
+  - name: room_small
+    fps: 15
+    gates:
+      baseline: {ate_rmse_m: 0.30, tracked_min: 0.75, scale_p5_min: 0.55, scale_p95_max: 1.30}
+      semantic: {ate_rmse_m: 0.50, tracked_min: 0.85, vs_baseline: 1.20, scale_p5_min: 0.20, scale_p95_max: 1.30,
+                 wall_angle_median_deg: 12.0, wall_recall_min: 1.0, wall_precision_min: 1.0,
+                 room_recall_min: 1.0, room_centre_median_m: 0.15}
   - name: corridor_small
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs, point_plane]
