@@ -79,6 +79,32 @@ MarkerReprojectionCost::MarkerReprojectionCost(const std::array<Eigen::Vector2d,
                                                double sigma, double fx, double fy, double cx, double cy)
     : obs_(observed), corners_m_(MarkerCorners(size)), inv_sigma_(1.0 / sigma), fx_(fx), fy_(fy), cx_(cx), cy_(cy) {}
 
+MarkerCentreCost::MarkerCentreCost(const Eigen::Vector3d& t_c, double sigma_lateral, double sigma_range) : t_(t_c) {
+  const Eigen::Vector3d u = t_c.normalized();
+  const Eigen::Matrix3d along = u * u.transpose();
+  A_ = (Eigen::Matrix3d::Identity() - along) / sigma_lateral + along / sigma_range;
+}
+
+bool MarkerCentreCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Pose3 T_c_w = ParamsToPose(parameters[0]);
+  const Eigen::Vector3d X(parameters[1][0], parameters[1][1], parameters[1][2]);
+  const Eigen::Vector3d p = T_c_w * X;
+  Eigen::Map<Eigen::Vector3d> r(residuals);
+  r = A_ * (p - t_);
+  if (!jacobians) return true;
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.leftCols<3>() = A_;
+    J.block<3, 3>(0, 3) = -A_ * Skew(p);
+    J.col(6).setZero();
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[1]);
+    J = A_ * T_c_w.linear();
+  }
+  return true;
+}
+
 bool MarkerReprojectionCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Pose3 T_c_w = ParamsToPose(parameters[0]);
   const Pose3 T_w_m = ParamsToPose(parameters[1]);

@@ -52,6 +52,22 @@ class MarkerReprojectionCost : public ceres::SizedCostFunction<8, 7, 7> {
   double inv_sigma_, fx_, fy_, cx_, cy_;
 };
 
+// A marker's centre seen from a camera at a measured position t (camera frame, metres):
+// IPPE's two solutions for an ambiguous view disagree in orientation, hardly in where
+// the centre is, and its distance comes from the marker's known size. Residual 3 =
+// A (T_c_w X - t), A = (I - u u^T) / sigma_lateral + u u^T / sigma_range, u = t / |t|:
+// the error across the line of sight in units of the lateral sigma, along it in those
+// of the range's. Blocks: T_c_w (7), X_w (3, the centre).
+class MarkerCentreCost : public ceres::SizedCostFunction<3, 7, 3> {
+ public:
+  MarkerCentreCost(const Eigen::Vector3d& t_c, double sigma_lateral, double sigma_range);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  Eigen::Vector3d t_;
+  Eigen::Matrix3d A_;
+};
+
 // Marker-to-wall factor (paper eq. 2): a marker lies on its wall. The wall's normal
 // expressed in the marker frame must be the marker's z axis, and the marker's centre
 // must be on the plane: residual 3 = [(R_w_m^T n).x / sa, (R_w_m^T n).y / sa,

@@ -119,11 +119,18 @@ double MarkerCornerWeight(const LocalBaOptions& o, double point_weight, int mark
 
 namespace {
 
-// The adjustment of `local` keyframes (with `fixed` ones held), `points`, `markers`
-// and, in the semantic layer, the walls of those markers and their rooms.
+// A view of a marker not mapped yet that measures its centre (LocalBaOptions::marker_centres).
+bool CentreView(const MarkerObservation& m, const LocalBaOptions& o) {
+  return o.marker_centres && m.side_px >= o.marker_centre_min_side_px;
+}
+
+// The adjustment of `local` keyframes (with `fixed` ones held), `points`, `markers`,
+// the `centres` of markers not mapped yet, and, in the semantic layer, the walls of
+// those markers and their rooms.
 LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
-                          const std::set<int>& markers, const PinholeCamera& cam, const ScalePyramid& pyramid,
-                          const LocalBaOptions& options, bool global, std::chrono::steady_clock::time_point t0);
+                          const std::set<int>& markers, const std::set<int>& centres, const PinholeCamera& cam,
+                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global,
+                          std::chrono::steady_clock::time_point t0);
 
 }  // namespace
 
@@ -135,7 +142,7 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
   for (int n : map->keyframe(kf_id).BestCovisible(options.max_local_keyframes - 1)) {
     if (!map->keyframe(n).bad) local.insert(n);
   }
-  std::set<int> points, markers;
+  std::set<int> points, markers, centres;
   for (int k : local) {
     const KeyFrame& kf = map->keyframe(k);
     for (int p : kf.point_of) {
@@ -144,6 +151,7 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     for (const auto& m : kf.features.markers) {
       const MapMarker* mm = map->FindMarker(m.id);
       if (mm && mm->valid) markers.insert(m.id);
+      if (mm && !mm->valid && CentreView(m, options)) centres.insert(m.id);
     }
   }
   // Fixed keyframes: others that see the local points or markers, most shared first.
@@ -156,6 +164,12 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
   for (int m : markers) {
     for (const auto& o : map->FindMarker(m)->observations) {
       if (!local.count(o.keyframe)) outside[o.keyframe] += 10;
+    }
+  }
+  for (int m : centres) {
+    for (const auto& o : map->FindMarker(m)->observations) {
+      const auto& view = map->keyframe(o.keyframe).features.markers[static_cast<size_t>(o.index)];
+      if (!local.count(o.keyframe) && CentreView(view, options)) outside[o.keyframe] += 10;
     }
   }
   std::vector<std::pair<int, int>> by_weight;
@@ -176,7 +190,7 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     local.erase(local.begin());
   }
 
-  return AdjustWindow(map, local, fixed, points, markers, cam, pyramid, options, false, t0);
+  return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, false, t0);
 }
 
 LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const ScalePyramid& pyramid,
@@ -210,17 +224,19 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
       ++it;
     }
   }
+  std::set<int> centres;
   for (const auto& [id, m] : map->markers()) {
-    if (m.valid) markers.insert(id);
+    (m.valid ? markers : centres).insert(id);
   }
-  return AdjustWindow(map, local, fixed, points, markers, cam, pyramid, options, true, t0);
+  return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
 }
 
 namespace {
 
 LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
-                          const std::set<int>& markers, const PinholeCamera& cam, const ScalePyramid& pyramid,
-                          const LocalBaOptions& options, bool global, std::chrono::steady_clock::time_point t0) {
+                          const std::set<int>& markers, const std::set<int>& centres, const PinholeCamera& cam,
+                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global,
+                          std::chrono::steady_clock::time_point t0) {
   LocalBaStats stats;
   // Parameter storage: one array for poses and markers, one for points, so the
   // blocks' addresses (by which Ceres orders each elimination group) follow the ids
@@ -250,7 +266,7 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
   }
   std::vector<std::array<double, 7>> pose_storage(local.size() + fixed.size() + markers.size() + outer_markers +
                                                   walls.size() + rooms.size());
-  std::vector<std::array<double, 3>> point_storage(points.size());
+  std::vector<std::array<double, 3>> point_storage(points.size() + centres.size());
   size_t next_pose = 0, next_point = 0;
   std::map<int, double*> kf_params, mk_params, pt_params;
   ceres::Problem::Options popts;
@@ -290,6 +306,44 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
                                              pyramid.scale[static_cast<size_t>(level)], cam.fx, cam.fy, cam.cx, cam.cy);
       const auto id = problem.AddResidualBlock(cost, &point_loss, pose_block(k), X);
       point_residuals.push_back({id, p, k});
+    }
+    ordering->AddElementToGroup(X, 0);
+  }
+  // The centres of markers not mapped yet, each seen from two keyframes of the window at
+  // least (one of them adjusted), from where the views put it on average.
+  ceres::HuberLoss centre_view_loss(std::sqrt(options.marker_centre_chi2));
+  for (int m : centres) {
+    const MapMarker& mm = *map->FindMarker(m);
+    struct View {
+      int keyframe;
+      Eigen::Vector3d t;
+      double sigma_lateral, sigma_range;
+    };
+    std::vector<View> views;
+    bool adjusted = false;
+    for (const auto& o : mm.observations) {
+      if (!local.count(o.keyframe) && !fixed.count(o.keyframe)) continue;
+      const auto& obs = map->keyframe(o.keyframe).features.markers[static_cast<size_t>(o.index)];
+      if (!CentreView(obs, options)) continue;
+      const Eigen::Vector3d t0c = obs.T_c_m[0].translation(), t1c = obs.T_c_m[1].translation();
+      const Eigen::Vector3d t = 0.5 * (t0c + t1c);
+      const double range = t.norm();
+      const double rel = 2.0 * options.marker_centre_sigma_px / obs.side_px;
+      const double disagree = 0.5 * (t0c - t1c).norm();
+      views.push_back({o.keyframe, t, range * options.marker_centre_sigma_px / cam.fx,
+                       std::sqrt(range * rel * range * rel + disagree * disagree)});
+      adjusted = adjusted || local.count(o.keyframe) > 0;
+    }
+    if (views.size() < 2 || !adjusted) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const View& v : views) mean += map->keyframe(v.keyframe).T_c_w.inverse() * v.t;
+    mean /= static_cast<double>(views.size());
+    double* X = point_storage[next_point++].data();
+    X[0] = mean.x(), X[1] = mean.y(), X[2] = mean.z();
+    for (const View& v : views) {
+      problem.AddResidualBlock(new MarkerCentreCost(v.t, v.sigma_lateral, v.sigma_range), &centre_view_loss,
+                               pose_block(v.keyframe), X);
+      ++stats.marker_centre_factors;
     }
     ordering->AddElementToGroup(X, 0);
   }

@@ -59,6 +59,18 @@ struct LocalBaOptions {
   int markers_for_full_weight = 5;
   double chi2 = 5.991;           // point outlier threshold (2 DoF)
   double marker_chi2 = 15.51;    // marker outlier threshold (8 DoF)
+  // Markers not mapped yet (their views ambiguous, or too few) still measure where their
+  // centre is: IPPE's two solutions put it at nearly the same point of the camera frame,
+  // at the distance the marker's size gives. Such a marker seen from two keyframes of
+  // the adjustment joins it as a point, its centre, tied to each view by that position
+  // (ba_costs.h MarkerCentreCost): a metric cue where the keyframes' own baseline has
+  // shrunk (a turn through a door). The range's sigma is twice the corner sigma over the
+  // side in pixels, relative, plus half the two solutions' disagreement; views smaller
+  // than marker_centre_min_side_px are not used.
+  bool marker_centres = true;
+  double marker_centre_sigma_px = 0.5;
+  double marker_centre_min_side_px = 20.0;
+  double marker_centre_chi2 = 7.815;  // Huber threshold (3 DoF)
   // Semantic layer: the walls of the local markers join the adjustment, each tied to
   // all its markers by marker-to-wall factors (markers outside the window held fixed).
   bool walls = false;
@@ -97,6 +109,7 @@ struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
   int observations = 0, outliers_removed = 0;  // residual blocks of every kind; point ones removed
   int point_factors = 0, marker_factors = 0;   // reprojections
+  int marker_centre_factors = 0;               // centres of markers not mapped yet
   int walls = 0, wall_factors = 0, point_wall_factors = 0;
   int rooms = 0, room_factors = 0, structure_factors = 0;
   bool rejected = false;  // the solution threw a keyframe far off: not applied

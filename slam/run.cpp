@@ -142,6 +142,7 @@ nlohmann::json BaJson(const LocalBaStats& b) {
   return {{"local_keyframes", b.local_keyframes}, {"fixed_keyframes", b.fixed_keyframes}, {"points", b.points},
           {"markers", b.markers}, {"observations", b.observations}, {"outliers_removed", b.outliers_removed},
           {"point_factors", b.point_factors}, {"marker_factors", b.marker_factors},
+          {"marker_centre_factors", b.marker_centre_factors},
           {"walls", b.walls}, {"wall_factors", b.wall_factors},
           {"point_wall_factors", b.point_wall_factors}, {"rooms", b.rooms}, {"room_factors", b.room_factors},
           {"structure_factors", b.structure_factors}, {"rejected", b.rejected}, {"ms", b.seconds * 1e3}};

@@ -70,6 +70,82 @@ TEST(BaCosts, MarkerReprojectionJacobiansMatchNumeric) {
   EXPECT_THAT(AnalyticTangent(cost, blocks, 1, true), IsNearMatrix(NumericJacobian(cost, blocks, 1, true), 1e-4));
 }
 
+TEST(BaCosts, MarkerCentreJacobiansMatchNumeric) {
+  double pose[7], X[3] = {0.5, -0.2, 3.5};
+  PoseToParams(SomePose(0.1, -0.2, 0.3), pose);
+  const MarkerCentreCost cost(Eigen::Vector3d(0.3, -0.1, 3.2), 0.004, 0.2);
+  std::vector<double*> blocks{pose, X};
+  EXPECT_THAT(AnalyticTangent(cost, blocks, 0, true), IsNearMatrix(NumericJacobian(cost, blocks, 0, true), 1e-4));
+  EXPECT_THAT(AnalyticTangent(cost, blocks, 1, false), IsNearMatrix(NumericJacobian(cost, blocks, 1, false), 1e-4));
+}
+
+// Monocular keyframes walking towards a wall, their window shrunk to a tenth of the
+// true scale around the first (fixed) keyframe, points with it: the points' reprojections
+// alone leave the scale where it is; the centre of a marker straight ahead, measured from
+// each keyframe at its true distance (as an ambiguous view's IPPE gives it, 5 % range
+// noise), brings the walked distance back.
+TEST(BaCosts, AMarkerCentreRestoresTheScaleOfAShrunkenWindow) {
+  std::mt19937 noise(11);
+  std::normal_distribution<double> px(0.0, 0.5), unit(0.0, 1.0);
+  std::uniform_real_distribution<double> spread(-2.0, 2.0), depth(4.0, 8.0);
+  const PinholeCamera cam(CameraCalibration{});
+  std::vector<Pose3> cams;  // T_c_w, camera z along world +z, walking 0.4 m a keyframe
+  for (int k = 0; k < 5; ++k) {
+    Pose3 T_w_c = Pose3::Identity();
+    T_w_c.translation() = Eigen::Vector3d(0.02 * k, 0.0, 0.4 * k);
+    cams.push_back(T_w_c.inverse());
+  }
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 60; ++i) points.emplace_back(spread(noise), 0.5 * spread(noise), depth(noise) + 2.0);
+  const Eigen::Vector3d centre(0.1, -0.2, 6.0);
+  auto walked = [&](bool centres) {
+    ceres::Problem::Options popts;
+    popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(popts);
+    PoseManifold manifold;
+    const double shrink = 0.1;
+    std::vector<std::array<double, 7>> cam_p(cams.size());
+    for (size_t k = 0; k < cams.size(); ++k) {
+      Pose3 T_w_c = cams[k].inverse();
+      T_w_c.translation() *= shrink;
+      PoseToParams(T_w_c.inverse(), cam_p[k].data());
+      problem.AddParameterBlock(cam_p[k].data(), 7, &manifold);
+    }
+    problem.SetParameterBlockConstant(cam_p[0].data());
+    std::vector<std::array<double, 3>> pt_p(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d start = shrink * points[i];  // triangulated at the shrunken scale
+      pt_p[i] = {start.x(), start.y(), start.z()};
+      for (size_t k = 0; k < cams.size(); ++k) {
+        const Eigen::Vector2d uv = cam.Project(cams[k] * points[i]) + Eigen::Vector2d(px(noise), px(noise));
+        problem.AddResidualBlock(new PointReprojectionCost(uv, 0.5, cam.fx, cam.fy, cam.cx, cam.cy), nullptr,
+                                 cam_p[k].data(), pt_p[i].data());
+      }
+    }
+    double X[3] = {shrink * centre.x(), shrink * centre.y(), shrink * centre.z()};
+    if (centres) {
+      for (const Pose3& T : cams) {
+        const Eigen::Vector3d t = T * centre;
+        const double range = t.norm();
+        problem.AddResidualBlock(new MarkerCentreCost(t * (1.0 + 0.05 * unit(noise)), range * 0.5 / cam.fx, 0.05 * range),
+                                 nullptr, cam_p[&T - &cams[0]].data(), X);
+      }
+    }
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_SCHUR;
+    o.max_num_iterations = 100;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    return (ParamsToPose(cam_p.back().data()).inverse().translation() - ParamsToPose(cam_p[0].data()).inverse().translation()).norm();
+  };
+  const double truth = (cams.back().inverse().translation() - cams.front().inverse().translation()).norm();
+  const double without = walked(false), with = walked(true);
+  RecordProperty("walked_without_m", std::to_string(without));
+  RecordProperty("walked_with_m", std::to_string(with));
+  EXPECT_LT(without, 0.2 * truth);              // nothing metric: the shrunken scale stays
+  EXPECT_NEAR(with, truth, 0.1 * truth) << without;  // the marker's distance brings it back
+}
+
 TEST(BaCosts, MarkerOnWallJacobiansMatchNumeric) {
   double marker[7], normal[3], d[1] = {-2.1};
   Pose3 T_w_m = SomePose(0.3, -0.2, 0.4);
