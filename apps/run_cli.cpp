@@ -71,8 +71,9 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
                "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
-  cmd->add_flag("--no-marker-centres", [a](int64_t) { a->options.slam.ba.marker_centres = false; },
-               "the bundle adjustments do not use the centres of markers not mapped yet (ablation)");
+  cmd->add_flag("--marker-centres", [a](int64_t) { a->options.slam.ba.marker_centres = true; },
+               "the bundle adjustments also use the centres of markers not mapped yet, at the distance their size "
+               "gives (experimental)");
   cmd->add_flag("--no-backtrack", [a](int64_t) { a->options.slam.backtrack = false; },
                "do not track the frames lost before a resumption backwards from it (ablation)");
   cmd->add_flag("--semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = true; },

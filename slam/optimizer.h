@@ -66,8 +66,13 @@ struct LocalBaOptions {
   // (ba_costs.h MarkerCentreCost): a metric cue where the keyframes' own baseline has
   // shrunk (a turn through a door). The range's sigma is twice the corner sigma over the
   // side in pixels, relative, plus half the two solutions' disagreement; views smaller
-  // than marker_centre_min_side_px are not used.
-  bool marker_centres = true;
+  // than marker_centre_min_side_px are not used. Experimental, off by default: over three
+  // seeds of the ci forms it lowered the baseline's error (-6.4 % summed on the common
+  // frames, 16 of 27 runs) and tracked more (seq03 19-39 -> 62-64 %), but the frames it
+  // keeps tracking can be the worse ones: corridor_small at 15 frames/s in colour went
+  // 0.12 -> 1.26 m (its east end's turn tracked on with the scale collapsed, where
+  // without it the track is lost and resumes).
+  bool marker_centres = false;
   double marker_centre_sigma_px = 0.5;
   double marker_centre_min_side_px = 20.0;
   double marker_centre_chi2 = 7.815;  // Huber threshold (3 DoF)

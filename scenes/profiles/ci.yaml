@@ -34,17 +34,6 @@ overall_gates:
   # machine, +5.4 % on the second
   semantic: {vs_baseline: 0.10}
 scenes:
-  # Marker centres (LocalBaOptions::marker_centres, on from the commit after 10daf19) moved
-  # every scene; the bounds they crossed were reset to the new figures (SE(3) ATE,
-  # baseline / semantic, tracked): corridor_small 0.085 / 0.090 m (89.8 / 91.3 %),
-  # marker_wall_small 0.085 / 0.088, room_small 0.327 / 0.465 (96 %; scale p5 0.45, a wall
-  # split, room centre 16 cm), seq01 0.185 / 0.217 (semantic +18 % on the common frames),
-  # seq02 0.113 / 0.098, seq03 0.852 / 0.878 m over 62 % (39 % before; scale p5 0.23 /
-  # 0.18), seq04 0.398 / 0.523 (semantic 31.9 % tracked, room centre 32 cm), seq05 0.152 /
-  # 0.089, seq06 0.556 / 0.569. Over three seeds of the ci forms (baseline, the frames both
-  # versions tracked): 8.15 -> 7.62 m summed (-6.4 %), better in 16 of 27 runs and on the
-  # three-seed sums of 7 of the 9 scenes (not corridor_small, seq02). The comments below
-  # each scene are of the commits before.
   # Figures at the commit that set these bounds (SE(3) ATE RMSE, tracked share, semantic
   # against the baseline over the frames both tracked, that share) above each scene.
   # The map's scale along the path (eval's scale_per_m, baseline / semantic 5th-95th
@@ -85,16 +74,16 @@ scenes:
   - name: room_small
     fps: 15
     gates:
-      baseline: {ate_rmse_m: 0.45, tracked_min: 0.75, scale_p5_min: 0.35, scale_p95_max: 1.30}
+      baseline: {ate_rmse_m: 0.30, tracked_min: 0.75, scale_p5_min: 0.55, scale_p95_max: 1.30}
       semantic: {ate_rmse_m: 0.50, tracked_min: 0.85, vs_baseline: 1.20, scale_p5_min: 0.20, scale_p95_max: 1.30,
-                 wall_angle_median_deg: 12.0, wall_recall_min: 1.0, wall_precision_min: 0.8,
-                 room_recall_min: 1.0, room_centre_median_m: 0.22}
+                 wall_angle_median_deg: 12.0, wall_recall_min: 1.0, wall_precision_min: 1.0,
+                 room_recall_min: 1.0, room_centre_median_m: 0.15}
   - name: corridor_small
     fps: 15
     variants: [baseline, semantic, walls, rooms_eqs, point_plane]
     gates:
-      baseline: {ate_rmse_m: 0.15, tracked_min: 0.85, scale_p5_min: 0.70, scale_p95_max: 1.15}
-      semantic: {ate_rmse_m: 0.15, tracked_min: 0.85, scale_p5_min: 0.70, scale_p95_max: 1.15, vs_baseline: 0.45, wall_angle_median_deg: 1.5,
+      baseline: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15}
+      semantic: {ate_rmse_m: 0.15, tracked_min: 0.90, scale_p5_min: 0.70, scale_p95_max: 1.15, vs_baseline: 0.45, wall_angle_median_deg: 1.5,
                  wall_offset_median_m: 0.05, wall_recall_min: 1.0, wall_precision_min: 1.0,
                  room_recall_min: 1.0, room_centre_median_m: 0.07}
       walls: {ate_rmse_m: 0.15, vs_baseline: 0.60, wall_recall_min: 1.0, wall_precision_min: 1.0}
@@ -110,7 +99,7 @@ scenes:
     end: 40
     gates:
       baseline: {ate_rmse_m: 0.30, tracked_min: 0.85, scale_p5_min: 0.85, scale_p95_max: 1.15}
-      semantic: {ate_rmse_m: 0.28, tracked_min: 0.85, vs_baseline: 0.25, wall_recall_min: 1.0, wall_precision_min: 0.7,
+      semantic: {ate_rmse_m: 0.20, tracked_min: 0.85, vs_baseline: 0.0, wall_recall_min: 1.0, wall_precision_min: 0.7,
                  room_recall_min: 1.0,
                  scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.082 m 78.7 % | semantic 0.068 m (-17 %), 2 of 10 walls (7.9 deg / 9 cm), 1 of 2 rooms
@@ -126,8 +115,8 @@ scenes:
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 1.2, tracked_min: 0.5, scale_p5_min: 0.15}
-      semantic: {ate_rmse_m: 1.2, tracked_min: 0.5, vs_baseline: 0.25, scale_p5_min: 0.12}
+      baseline: {ate_rmse_m: 1.0, tracked_min: 0.3, scale_p5_min: 0.30}
+      semantic: {ate_rmse_m: 1.0, tracked_min: 0.3, vs_baseline: 0.25, scale_p5_min: 0.30}
   # 0.410 m 30.0 % (lost at the first door for good) | semantic 0.370 m 30.3 % (-6 %, 96 %),
   # no wall within the match bounds, 1 of 2 rooms, centre 23 cm | walls only 0.722 m
   # (+69 %) | the paper's factors only 0.722 m (+69 %). Second machine: 0.654 m | semantic
@@ -143,7 +132,7 @@ scenes:
     gates:
       baseline: {ate_rmse_m: 1.0, tracked_min: 0.25, scale_p5_min: 0.08}
       semantic: {ate_rmse_m: 1.0, tracked_min: 0.25, vs_baseline: 0.25, wall_recall_min: 1.0, room_recall_min: 1.0,
-                 room_centre_median_m: 0.40, scale_p5_min: 0.08}
+                 room_centre_median_m: 0.30, scale_p5_min: 0.08}
       walls: {ate_rmse_m: 1.5, tracked_min: 0.25}
       rooms_eqs: {ate_rmse_m: 1.5, tracked_min: 0.25, room_recall_min: 1.0, room_centre_median_m: 0.25}
   # 0.078 m 50.7 % (lost at 12 s facing a wall close up, at the end of the first aisle) |
@@ -152,7 +141,7 @@ scenes:
     fps: 15
     end: 40
     gates:
-      baseline: {ate_rmse_m: 0.22, tracked_min: 0.45, scale_p5_min: 0.85, scale_p95_max: 1.15}
+      baseline: {ate_rmse_m: 0.15, tracked_min: 0.45, scale_p5_min: 0.85, scale_p95_max: 1.15}
       semantic: {ate_rmse_m: 0.15, tracked_min: 0.45, vs_baseline: 0.15, scale_p5_min: 0.85, scale_p95_max: 1.15}
   # 0.732 m 48.3 % (lost at 19 s, the first corner; a map 13 % too large: Sim(3) 0.15 m) |
   # semantic 0.759 m (+4 %), 2 of 22 walls (0.9 deg / 5 cm)
