@@ -31,7 +31,7 @@ YAML::Node Required(const YAML::Node& root, const char* key, const char* expecte
   return node;
 }
 
-int Line(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
+int Line(const YAML::Node& n) { return YamlLine(n); }
 
 bool Scalar(const YAML::Node& n, double* v) {
   return n.IsScalar() && YAML::convert<double>::decode(n, *v);

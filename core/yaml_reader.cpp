@@ -22,7 +22,7 @@ size_t EditDistance(const std::string& a, const std::string& b) {
 
 void YamlMap::Fail(const YAML::Node& at, const std::string& key, const std::string& what) const {
   const YAML::Mark mark = at.Mark();
-  const int line = mark.line >= 0 ? mark.line + 1 : 0;
+  const int line = YamlLine(at);
   const std::string col = mark.column >= 0 ? "column " + std::to_string(mark.column + 1) + ": " : "";
   throw InputError(file_, line, col + Path(key) + ": " + what);
 }

@@ -18,6 +18,12 @@ namespace mhslam {
 // Levenshtein distance (for "did you mean").
 size_t EditDistance(const std::string& a, const std::string& b);
 
+// The 1-based line a node starts on in its file, 0 when yaml-cpp has no mark for it.
+inline int YamlLine(const YAML::Node& n) {
+  const YAML::Mark mark = n.Mark();
+  return mark.line >= 0 ? mark.line + 1 : 0;
+}
+
 class YamlMap {
  public:
   YamlMap(const YAML::Node& node, std::string path, const std::string& file)

@@ -226,7 +226,11 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
   }
   std::set<int> centres;
   for (const auto& [id, m] : map->markers()) {
-    (m.valid ? markers : centres).insert(id);
+    if (m.valid) {
+      markers.insert(id);
+    } else if (options.marker_centres) {
+      centres.insert(id);
+    }
   }
   return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
 }

@@ -16,8 +16,7 @@ namespace mhslam::slam {
 namespace {
 
 [[noreturn]] void Fail(const std::string& name, const YAML::Node& at, const std::string& what) {
-  const YAML::Mark m = at.Mark();
-  throw InputError(name, m.line >= 0 ? m.line + 1 : 0, what);
+  throw InputError(name, YamlLine(at), what);
 }
 
 int LineOf(const std::string& text, size_t byte) {

@@ -11,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
+#include "core/yaml_reader.h"
 #include "core/file_util.h"
 
 namespace mhslam::slam {
@@ -26,8 +27,7 @@ std::optional<fs::path> EurocCam0(const fs::path& folder) {
 }
 
 [[noreturn]] void YamlFail(const std::string& name, const YAML::Node& at, const std::string& what) {
-  const YAML::Mark m = at.Mark();
-  throw InputError(name, m.line >= 0 ? m.line + 1 : 0, what);
+  throw InputError(name, YamlLine(at), what);
 }
 
 std::vector<double> Numbers(const std::string& name, const YAML::Node& root, const char* key, size_t min_n,

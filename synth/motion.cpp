@@ -292,7 +292,12 @@ void CheckTrajectoryInFreeSpace(const Scene& scene, const SceneGeometry& geometr
     return std::string(at);
   };
   // The path first (a wall walked through says so), then the clearance along it.
-  std::vector<std::pair<double, const Space*>> samples;
+  struct Sample {
+    double t;
+    Eigen::Vector3d p;
+    const Space* in;
+  };
+  std::vector<Sample> samples;
   Eigen::Vector2d prev = motion.T_w_c(0.0).translation().head<2>();
   for (double t = 0.0; t <= motion.duration() + dt; t += dt) {
     const double tc = std::min(t, motion.duration());
@@ -316,12 +321,11 @@ void CheckTrajectoryInFreeSpace(const Scene& scene, const SceneGeometry& geometr
         }
       }
     }
-    samples.emplace_back(tc, in);
+    samples.push_back({tc, p, in});
     prev = xy;
   }
   const std::string clearance = std::to_string(std::lround(kCameraClearance * 100)) + " cm";
-  for (const auto& [t, in] : samples) {
-    const Eigen::Vector3d p = motion.T_w_c(t).translation();
+  for (const auto& [t, p, in] : samples) {
     if (p.z() < kCameraClearance || p.z() > in->height - kCameraClearance) {
       throw InputError(scene.source, scene.LineOf("trajectory"), "camera inside geometry: closer than " + clearance +
                                             " to the floor or ceiling of '" + in->id + "' " + where(t, p));

@@ -16,10 +16,7 @@ namespace {
 
 using Node = YamlMap;
 
-int LineOf(const Node& n) {
-  const YAML::Mark mark = n.yaml().Mark();
-  return mark.line >= 0 ? mark.line + 1 : 0;
-}
+int LineOf(const Node& n) { return YamlLine(n.yaml()); }
 
 Material ReadMaterial(Node n) {
   n.ExpectMap();
@@ -128,10 +125,7 @@ Scene ReadScene(const YAML::Node& root, const std::string& name) {
   Scene scene;
   scene.source = name;
   scene.name = top.Required<std::string>("name");
-  for (auto it = root.begin(); it != root.end(); ++it) {
-    const YAML::Mark mark = it->first.Mark();
-    if (mark.line >= 0) scene.lines[it->first.Scalar()] = mark.line + 1;
-  }
+  for (auto it = root.begin(); it != root.end(); ++it) scene.lines[it->first.Scalar()] = YamlLine(it->first);
   top.Get("duration_s", &scene.duration_s);
   scene.materials = DefaultMaterials();
   if (top.Has("materials")) {
