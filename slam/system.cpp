@@ -116,8 +116,10 @@ void SlamOptions::Check() const {
   if (loop_min_keyframes < 1 || !(loop_min_side_px >= 0.0)) {
     throw InputError("loop_min_keyframes must be >= 1 and loop_min_side_px >= 0");
   }
-  if (!(loop_max_correction_m > 0.0) || !(loop_max_correction_ratio >= 0.0) || !(loop_max_correction_deg > 0.0)) {
-    throw InputError("loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0");
+  if (!(loop_max_correction_m > 0.0) || !(loop_max_correction_ratio >= 0.0) || !(loop_max_correction_deg > 0.0) ||
+      !(loop_supported_correction_factor >= 1.0)) {
+    throw InputError(
+        "loop_max_correction_m and _deg must be > 0, loop_max_correction_ratio >= 0, loop_supported_correction_factor >= 1");
   }
   if (vocabulary_keyframes < 2 || loop_keypoint_consistency < 1 || loop_keypoint_min_inliers < 6 || loop_keypoint_verify < 1) {
     throw InputError("vocabulary_keyframes must be >= 2, loop_keypoint_consistency, _verify >= 1, loop_keypoint_min_inliers >= 6");
@@ -356,6 +358,15 @@ struct System::Impl {
     return best;
   }
 
+  // With loop closing, a keyframe of the old part of the map (loop_min_keyframes back, not
+  // covisible with the tracking reference): a revisit there is left to loop closure, which
+  // corrects the drift, rather than taken up by tracking's spatial neighbours, which would
+  // join the drifted part to the old one where the camera is and nowhere else.
+  bool OldPlace(int k) const {
+    if (!opt.loop_closing || ref_kf < 0 || k == ref_kf || last_kf - k < opt.loop_min_keyframes) return false;
+    return map.keyframe(ref_kf).covisible.count(k) == 0;
+  }
+
   // Local keyframes (those sharing the seed points, and their neighbours) and their points.
   void UpdateLocalMap(const std::vector<int>& seeds, const FrameFeatures& f, const Pose3& T_c_w) {
     std::map<int, int> count;
@@ -406,6 +417,7 @@ struct System::Impl {
     for (const auto& [d, k] : near) {
       if (added >= opt.spatial_neighbours) break;
       if (std::find(local_kfs.begin(), local_kfs.end(), k) != local_kfs.end()) continue;
+      if (OldPlace(k)) continue;
       local_kfs.push_back(k);
       ++added;
     }
@@ -1791,19 +1803,89 @@ struct System::Impl {
   std::set<int> loop_released;       // markers of rejected loops: used by tracking again
   std::vector<LoopEvent> loop_events;
 
+  // How many of the old map's points keyframe kf_id sees at the loop pose *T: the points
+  // of the keyframes `views` and their covisible neighbours as old as they are, searched
+  // by projection around *T (wide, then narrow about the refined pose) and kept by a
+  // robust refinement of *T on them.
+  int OldPointSupport(int kf_id, const std::set<int>& views, Pose3* T) {
+    const KeyFrame& kf = map.keyframe(kf_id);
+    const int newest = views.empty() ? -1 : *views.rbegin();
+    std::set<int> kfs(views);
+    for (int k : views) {
+      for (int n : map.keyframe(k).BestCovisible(opt.triangulation_neighbours)) {
+        if (n <= newest) kfs.insert(n);
+      }
+    }
+    std::vector<int> points;
+    const int t = NextTag();
+    for (int k : kfs) {
+      for (int p : map.keyframe(k).point_of) {
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
+      }
+    }
+    int inliers = 0;
+    for (const double radius : {30.0, 6.0}) {
+      std::vector<int> matches(kf.features.size(), -1);
+      SearchByProjection(kf.features, kf.grid, points, *T, radius, &matches, false);
+      std::vector<PoseObservation> obs;
+      for (size_t i = 0; i < matches.size(); ++i) {
+        if (matches[i] < 0) continue;
+        obs.push_back({map.point(matches[i]).position, kf.features.points[i],
+                       pyramid.inv_sigma2[static_cast<size_t>(kf.features.octave[i])], 1.0, false});
+      }
+      if (static_cast<int>(obs.size()) < opt.loop_keypoint_min_inliers / 2) return 0;
+      inliers = OptimizePose(cam, &obs, T);
+    }
+    return inliers;
+  }
+
   // The loop of SlamOptions::loop_closing at keyframe kf_id; true when it was applied.
   bool CloseMarkerLoop(int kf_id, FrameResult* r) {
     KeyFrame& kf = map.keyframe(kf_id);
     std::vector<int> used;  // features.markers indices seen large enough
-    int anchor = -1;        // the largest view whose pose is not ambiguous
-    int anchor_solution = 0;
     for (int j : loop_candidates) {
       const MarkerObservation& m = kf.features.markers[static_cast<size_t>(j)];
       loop_tried[m.id] = kf_id;
-      if (m.side_px < opt.loop_min_side_px) continue;
-      used.push_back(j);
-      // An ambiguous view resolves when one IPPE solution is near the tracked pose's
-      // orientation (drift is small in rotation) and the flipped one three times farther.
+      if (m.side_px >= opt.loop_min_side_px) used.push_back(j);
+    }
+    int anchor = -1;  // the view whose solution is known, and which one
+    int anchor_solution = 0;
+    // First the old map's points: each IPPE solution of the largest view is tried
+    // against them, and the one they support, clearly (or the one pose both lead them
+    // to: seen head-on), is the anchor, with the pose they refine it to. This resolves an
+    // ambiguous view however far the drift has turned the map, and checks an unambiguous one.
+    int supported = -1;
+    Pose3 T_supported;
+    if (!used.empty()) {
+      int largest = used.front();
+      for (int j : used) {
+        if (kf.features.markers[static_cast<size_t>(j)].side_px > kf.features.markers[static_cast<size_t>(largest)].side_px) largest = j;
+      }
+      const auto& m = kf.features.markers[static_cast<size_t>(largest)];
+      std::set<int> old_views;
+      for (const auto& o : map.FindMarker(m.id)->observations) old_views.insert(o.keyframe);
+      int support[2];
+      Pose3 T_s[2];
+      for (int k = 0; k < 2; ++k) {
+        T_s[k] = m.T_c_m[static_cast<size_t>(k)] * map.FindMarker(m.id)->T_w_m.inverse();
+        support[k] = OldPointSupport(kf_id, old_views, &T_s[k]);
+      }
+      const int best = support[1] > support[0] ? 1 : 0;
+      const Pose3 d = T_s[0] * T_s[1].inverse();
+      const bool same = d.translation().norm() < 0.02 && RotationAngle(d.linear()) < M_PI / 180.0;
+      if (support[best] >= opt.loop_keypoint_min_inliers && (same || support[best] >= 2 * support[1 - best])) {
+        anchor = largest;
+        anchor_solution = best;
+        supported = support[best];
+        T_supported = T_s[best];
+      }
+    }
+    // Too few old points in view (a blank wall): the largest unambiguous view, or an
+    // ambiguous one with one IPPE solution near the tracked pose's orientation (drift is
+    // small in rotation) and the flipped one three times farther.
+    for (int j : used) {
+      if (supported >= 0) break;
+      const MarkerObservation& m = kf.features.markers[static_cast<size_t>(j)];
       int solution = 0;
       if (m.Ratio() < opt.markers.min_ratio) {
         const Pose3 T_m_w = map.FindMarker(m.id)->T_w_m.inverse();
@@ -1826,8 +1908,9 @@ struct System::Impl {
     ev.frame = kf.frame_index;
     ev.stamp = kf.stamp;
     ev.keyframe = kf_id;
-    // The camera pose the old markers imply: the anchor's unambiguous solution, refined
-    // over the corners of all of them; a marker whose corners disagree is dropped.
+    // The camera pose the old markers imply: the anchor's solution, refined over the
+    // corners of all of them; a marker whose corners disagree is dropped. Where the old
+    // map's points supported the anchor, the pose is the one they refined.
     const auto& am = kf.features.markers[static_cast<size_t>(anchor)];
     Pose3 T = am.T_c_m[static_cast<size_t>(anchor_solution)] * map.FindMarker(am.id)->T_w_m.inverse();
     const double inv_sigma2 = 1.0 / (opt.ba.marker_sigma_px * opt.ba.marker_sigma_px);
@@ -1849,6 +1932,10 @@ struct System::Impl {
       used = agree;
       if (std::find(used.begin(), used.end(), anchor) == used.end() || round == 1) used.clear();
       if (used.empty()) break;
+    }
+    if (supported >= 0 && !used.empty()) {
+      T = T_supported;  // the markers' corners and the old map's points
+      ev.inliers = supported;
     }
     std::set<int> old;
     for (int j : large) {
@@ -1897,9 +1984,11 @@ struct System::Impl {
     }
     int bridges = 0;  // re-started segments in between: their placement was a guess
     for (int k = newest_old + 1; k <= kf_id; ++k) bridges += map.keyframe(k).segment_start ? 1 : 0;
+    // A marker loop whose pose the old map's points verified may correct more.
+    const double factor = ev.kind == "marker" && ev.inliers > 0 ? opt.loop_supported_correction_factor : 1.0;
     const double max_m =
-        opt.loop_max_correction_m + opt.loop_max_correction_ratio * ev.path_m + bridges * opt.bridge_correction_m;
-    const double max_deg = opt.loop_max_correction_deg + 1.0 * ev.path_m + bridges * opt.bridge_correction_deg;
+        factor * (opt.loop_max_correction_m + opt.loop_max_correction_ratio * ev.path_m) + bridges * opt.bridge_correction_m;
+    const double max_deg = factor * (opt.loop_max_correction_deg + 1.0 * ev.path_m) + bridges * opt.bridge_correction_deg;
     std::ostringstream why;
     if (!failed.empty()) {
       why << failed;

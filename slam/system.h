@@ -158,6 +158,15 @@ struct SlamOptions {
   // loop_max_correction_m + loop_max_correction_ratio x the path walked since (or
   // loop_max_correction_deg + 1 deg per metre) is rejected and logged, and its markers
   // go back to tracking; one below loop_min_correction_* is consistent and only recorded.
+  // The IPPE solution of the loop's largest view is the one the old map's points
+  // support (each solution's pose is searched by projection for them and refined on
+  // them; at least loop_keypoint_min_inliers, twice the other's, or the one pose both
+  // lead to), which also gives the loop's pose; where they are too few, an unambiguous
+  // view, or the solution near the tracked orientation. A loop the points support may
+  // correct loop_supported_correction_factor times the bound. With loop closing on,
+  // the old part of the map (loop_min_keyframes back, not covisible with the tracking
+  // reference) is kept out of tracking's spatial neighbours, so that a revisit is
+  // closed as a loop rather than absorbed.
   // Off by default: on corridor_small (1 spp, three seeds, both modes) a held-out
   // marker whose loop cannot be closed at once leaves tracking to drifted keypoints,
   // and the runs got worse (0.08 -> 0.11-1.06 m ATE); see the README.
@@ -167,6 +176,7 @@ struct SlamOptions {
   double loop_max_correction_m = 0.3;
   double loop_max_correction_ratio = 0.1;
   double loop_max_correction_deg = 10.0;
+  double loop_supported_correction_factor = 2.0;
   double loop_min_correction_m = 0.01;
   double loop_min_correction_deg = 0.3;
   // Keypoint loop closure (with loop_closing; ORB-SLAM's): each keyframe's bag of words
@@ -269,7 +279,7 @@ struct LoopEvent {
   double path_m = 0.0;             // keyframe path since the newest of those
   double correction_m = 0.0, correction_deg = 0.0;  // of the loop keyframe's pose
   int fused_points = 0;            // old map points merged into or observed by the new part
-  int inliers = 0;                 // keypoint loops: the verified matches to the old map's points
+  int inliers = 0;                 // the old map's points that verified the loop pose (keypoint loops; marker loops where they did)
   double score = 0.0;              // keypoint loops: the matched keyframe's bag-of-words score
   double verify_s = 0.0;           // keypoint loops: verification time
   PoseGraphStats pose_graph;

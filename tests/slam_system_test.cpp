@@ -946,6 +946,57 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
   EXPECT_GE(s.loops, 1u);
 }
 
+// The office of room_small walked once round, in the scene's own form (30 frames/s, 4
+// samples a pixel): coming back to the start the camera sees the first markers again,
+// 35 px and ambiguous, after 6 m of drift. With loop closing the old part of the map is
+// kept out of tracking, so the revisit is a marker loop; the IPPE solution is the one
+// the old map's points support (they lead both solutions to one pose here), and the loop
+// is applied there, after the last corner, and nowhere else. Against the run without
+// loops the ATE falls from 2.7 % of the path to under 1 %.
+TEST_F(SlamRun, RoomRevisitClosesAPointVerifiedMarkerLoop) {
+  const std::string scene_path = mhslam::testing::SourcePath("scenes/room_small.yaml");
+  const std::string text = ReadFile(scene_path);
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = mhslam::testing::TestCacheDir() + "/room_small";
+  ro.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, scene_path), text, ro);
+  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  const auto run = [&](const std::string& name, bool loops) {
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.loop_closing = loops;
+    auto source = OpenSequenceFolder(ro.out_dir);
+    const RunSummary s = RunSlam(source.get(), o);
+    const eval::AteResult ate = eval::ComputeAte(gt, ReadTrajectory(o.out_dir + "/trajectory.txt"), eval::AteOptions());
+    return std::make_pair(s, ate.stats.rmse);
+  };
+  const auto [off, ate_off] = run("room_no_loops", false);
+  const auto [on, ate_on] = run("room_loops", true);
+  const double path = gt.PathLength();
+  RecordProperty("ate_no_loops_m", std::to_string(ate_off));
+  RecordProperty("ate_loops_m", std::to_string(ate_on));
+  EXPECT_GE(on.TrackedRatio(), 0.95);
+  EXPECT_EQ(on.loops_applied, 1u);
+  EXPECT_LE(ate_on, 0.01 * path) << "path " << path;
+  EXPECT_LT(ate_on, 0.5 * ate_off);
+  // The loop: in the second half of the walk, back within a metre of where it began, by
+  // the first markers, verified by the old map's points.
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(tmp_->File("room_loops") + "/stats.json"));
+  for (const auto& loop : stats["loops"]) {
+    if (!loop["applied"].get<bool>()) continue;
+    EXPECT_EQ(loop["kind"], "marker") << loop.dump();
+    const double stamp = loop["stamp"].get<double>();
+    EXPECT_GT(stamp, 0.5 * (gt.stamps.front() + gt.stamps.back())) << loop.dump();
+    size_t at = 0;
+    for (size_t i = 0; i < gt.size(); ++i) at = std::abs(gt.stamps[i] - stamp) < std::abs(gt.stamps[at] - stamp) ? i : at;
+    EXPECT_LT((gt.positions[at] - gt.positions.front()).norm(), 1.0) << loop.dump();
+    EXPECT_GE(loop["inliers"].get<int>(), 50) << loop.dump();
+    EXPECT_GT(loop["path_m"].get<double>(), 4.0) << loop.dump();
+    for (const auto& id : loop["markers"]) EXPECT_TRUE(id == 34 || id == 35 || id == 36) << loop.dump();  // the east wall
+  }
+}
+
 // Keypoint loops (bag of words, slam/place_recognition.h) on a corridor walked east, back
 // west and east again, marker loops off: the places the second eastward walk revisits
 // are found, and every candidate that passes verification (enough PnP inliers, markers
