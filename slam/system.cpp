@@ -422,13 +422,20 @@ struct System::Impl {
       ++added;
     }
     if (opt.loop_closing) local_kf_set = std::set<int>(local_kfs.begin(), local_kfs.end());  // for LoopPending
+    local_points = PointsOf(local_kfs);
+  }
+
+  // The good map points of the keyframes `kfs`, each once, in their order.
+  template <typename KeyFrameIds>
+  std::vector<int> PointsOf(const KeyFrameIds& kfs) {
+    std::vector<int> points;
     const int t = NextTag();
-    local_points.clear();
-    for (int k : local_kfs) {
+    for (int k : kfs) {
       for (int p : map.keyframe(k).point_of) {
-        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) local_points.push_back(p);
+        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
       }
     }
+    return points;
   }
 
   // Matches map points to keypoints by projection; returns the points predicted in view.
@@ -1642,14 +1649,7 @@ struct System::Impl {
       if (p >= 0) own.push_back(p);
     }
     for (int nb : nbs) FuseInto(nb, own);
-    std::vector<int> theirs;
-    const int t = NextTag();
-    for (int nb : nbs) {
-      for (int p : map.keyframe(nb).point_of) {
-        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) theirs.push_back(p);
-      }
-    }
-    FuseInto(kf_id, theirs);
+    FuseInto(kf_id, PointsOf(nbs));  // theirs, after their fusion with this keyframe's
   }
 
   bool lost_since_kf = false;  // tracking resumed after a loss since the last keyframe
@@ -1816,13 +1816,7 @@ struct System::Impl {
         if (n <= newest) kfs.insert(n);
       }
     }
-    std::vector<int> points;
-    const int t = NextTag();
-    for (int k : kfs) {
-      for (int p : map.keyframe(k).point_of) {
-        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
-      }
-    }
+    const std::vector<int> points = PointsOf(kfs);
     int inliers = 0;
     for (const double radius : {30.0, 6.0}) {
       std::vector<int> matches(kf.features.size(), -1);
@@ -2026,13 +2020,7 @@ struct System::Impl {
     for (int k : old) {
       for (int n : map.keyframe(k).BestCovisible(opt.triangulation_neighbours)) old_kfs.insert(n);
     }
-    std::vector<int> old_points;
-    const int t = NextTag();
-    for (int k : old_kfs) {
-      for (int p : map.keyframe(k).point_of) {
-        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) old_points.push_back(p);
-      }
-    }
+    const std::vector<int> old_points = PointsOf(old_kfs);
     std::vector<int> targets{kf_id};
     for (int n : kf.BestCovisible(opt.triangulation_neighbours)) {
       if (!old_kfs.count(n)) targets.push_back(n);
@@ -2168,13 +2156,7 @@ struct System::Impl {
   int VerifyKeypointLoop(int kf_id, const std::set<int>& group, Pose3* T) {
     const KeyFrame& kf = map.keyframe(kf_id);
     const FrameFeatures& f = kf.features;
-    std::vector<int> points;
-    const int t = NextTag();
-    for (int k : group) {
-      for (int p : map.keyframe(k).point_of) {
-        if (p >= 0 && !map.point(p).bad && !Tagged(p, t)) points.push_back(p);
-      }
-    }
+    const std::vector<int> points = PointsOf(group);
     // Descriptor matches within the vocabulary's nodes two levels above the words (10^2
     // of them): a hundredth of the comparisons of matching every pair.
     const int level = std::max(1, vocabulary.depth() - 2);
