@@ -1821,16 +1821,30 @@ struct System::Impl {
     for (const double radius : {30.0, 6.0}) {
       std::vector<int> matches(kf.features.size(), -1);
       SearchByProjection(kf.features, kf.grid, points, *T, radius, &matches, false);
-      std::vector<PoseObservation> obs;
-      for (size_t i = 0; i < matches.size(); ++i) {
-        if (matches[i] < 0) continue;
-        obs.push_back({map.point(matches[i]).position, kf.features.points[i],
-                       pyramid.inv_sigma2[static_cast<size_t>(kf.features.octave[i])], 1.0, false});
+      if (std::count_if(matches.begin(), matches.end(), [](int p) { return p >= 0; }) < opt.loop_keypoint_min_inliers / 2) {
+        return 0;
       }
-      if (static_cast<int>(obs.size()) < opt.loop_keypoint_min_inliers / 2) return 0;
-      inliers = OptimizePose(cam, &obs, T);
+      inliers = RefineOnPoints(kf.features, &matches, T);
     }
     return inliers;
+  }
+
+  // A robust refinement of *T on the matched map points alone (matches: a map point or -1
+  // per keypoint of f); outliers are unmatched. Returns the inliers.
+  int RefineOnPoints(const FrameFeatures& f, std::vector<int>* matches, Pose3* T) {
+    std::vector<PoseObservation> obs;
+    std::vector<int> of;
+    for (size_t i = 0; i < matches->size(); ++i) {
+      if ((*matches)[i] < 0) continue;
+      obs.push_back({map.point((*matches)[i]).position, f.points[i], pyramid.inv_sigma2[static_cast<size_t>(f.octave[i])], 1.0,
+                     false});
+      of.push_back(static_cast<int>(i));
+    }
+    const int n = OptimizePose(cam, &obs, T);
+    for (size_t j = 0; j < obs.size(); ++j) {
+      if (obs[j].outlier) (*matches)[static_cast<size_t>(of[j])] = -1;
+    }
+    return n;
   }
 
   // The loop of SlamOptions::loop_closing at keyframe kf_id; true when it was applied.
@@ -2191,25 +2205,11 @@ struct System::Impl {
       return 0;
     }
     *T = PoseFromRvecTvec(rvec, tvec);
-    const auto refine = [&](std::vector<int>* m) {
-      std::vector<PoseObservation> obs;
-      std::vector<int> of;
-      for (size_t i = 0; i < m->size(); ++i) {
-        if ((*m)[i] < 0) continue;
-        obs.push_back({map.point((*m)[i]).position, f.points[i], pyramid.inv_sigma2[static_cast<size_t>(f.octave[i])], 1.0, false});
-        of.push_back(static_cast<int>(i));
-      }
-      const int n = OptimizePose(cam, &obs, T);
-      for (size_t j = 0; j < obs.size(); ++j) {
-        if (obs[j].outlier) (*m)[static_cast<size_t>(of[j])] = -1;
-      }
-      return n;
-    };
     std::vector<int> verified(f.size(), -1);
     for (int i : inl) verified[static_cast<size_t>(kp[static_cast<size_t>(i)])] = matches[static_cast<size_t>(kp[static_cast<size_t>(i)])];
-    if (refine(&verified) < opt.loop_keypoint_min_inliers / 2) return 0;
+    if (RefineOnPoints(f, &verified, T) < opt.loop_keypoint_min_inliers / 2) return 0;
     SearchByProjection(f, kf.grid, points, *T, 4.0, &verified, false);
-    return refine(&verified);
+    return RefineOnPoints(f, &verified, T);
   }
 
   // Why the markers contradict a keypoint loop's pose T for keyframe kf_id ("" if they do
