@@ -1,5 +1,6 @@
 // The SLAM's input and marker front end: real photos with published corners, rendered
 // frames with exact marker poses, and the sequence folder reader.
+#include <cmath>
 #include <filesystem>
 #include <map>
 
@@ -118,13 +119,11 @@ TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
 // wood grain and smooth noise are the feature-poor end (a seq04 room in wood grain, seq05's
 // noise wall seen close: tracking lost); wood panelling (joints, knots) and speckled stone
 // (hard-edged grains) are their trackable counterparts.
-TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
+// A wall of one texture family filling the view at 1.2 m, rendered at 1 sample a pixel
+// with this sensor-noise seed, in grey.
+cv::Mat RenderWall(const std::string& family, uint32_t seed) {
   using namespace mhslam::synth;
-  const OrbExtractor orb;
-  std::map<std::string, size_t> count;
-  for (const char* family : {"plaster", "wood", "noise", "posters", "brick", "panelling", "speckle"}) {
-    SCOPED_TRACE(family);
-    Scene scene = ParseScene(std::string(R"(name: wall
+  Scene scene = ParseScene(std::string(R"(name: wall
 materials:
   - {name: m, family: )") + family + R"(, color: [0.62, 0.50, 0.40], tile_m: 1.5, seed: 7}
 spaces:
@@ -138,13 +137,22 @@ trajectory:
   waypoints:
     - [3.0, 1.8]
 )", "wall.yaml");
-    scene.render.spp = 1;
-    const SceneGeometry g = BuildGeometry(scene);
-    const Motion motion(scene.trajectory);
-    const Renderer renderer(scene, g);
-    cv::Mat grey;
-    cv::cvtColor(renderer.RenderFrame(motion, 0.0, 0), grey, cv::COLOR_BGR2GRAY);
-    count[family] = orb.Extract(grey).keypoints.size();
+  scene.render.spp = 1;
+  scene.render.seed = seed;
+  const SceneGeometry g = BuildGeometry(scene);
+  const Motion motion(scene.trajectory);
+  const Renderer renderer(scene, g);
+  cv::Mat grey;
+  cv::cvtColor(renderer.RenderFrame(motion, 0.0, 0), grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
+  const OrbExtractor orb;
+  std::map<std::string, size_t> count;
+  for (const char* family : {"plaster", "wood", "noise", "posters", "brick", "panelling", "speckle"}) {
+    SCOPED_TRACE(family);
+    count[family] = orb.Extract(RenderWall(family, 1)).keypoints.size();
   }
   for (const auto& [family, n] : count) std::printf("%-9s %4zu ORB keypoints\n", family.c_str(), n);
   for (const char* poor : {"plaster", "wood", "noise"}) EXPECT_LT(count[poor], 300u) << poor;
@@ -153,6 +161,46 @@ trajectory:
   EXPECT_GT(count["speckle"], 1000u);
   EXPECT_GT(count["panelling"], 5 * count["wood"]);
   EXPECT_GT(count["speckle"], 5 * count["noise"]);
+}
+
+// How many of a frame's ORB keypoints come back when only the sensor noise changes: the
+// same wall rendered at 1 sample a pixel with two noise seeds, a keypoint counted as
+// found again where the other frame has one within 2 px (times its level's scale), at
+// a level one apart at most and with a descriptor within tracking's match threshold
+// (SlamOptions::match_threshold, 75) - what tracking needs of a keypoint to match its map
+// point in the next frame. Noise decides which of a cell's FAST corners are kept and
+// where, so on these walls only 40-63 % come back (measured when written: posters 0.63
+// of 177 keypoints, brick 0.58 of 2000, panelling 0.49 of 1656, speckle 0.40 of 2000;
+// on room_small's frames 42 %, the finest level 31 %, the coarsest 65 %); the frame
+// with itself gives all of them.
+TEST(OrbFrontEnd, KeypointsComeBackUnderAnotherSensorNoiseSeed) {
+  const OrbExtractor orb;
+  const auto found_again = [](const OrbFeatures& a, const OrbFeatures& b) {
+    int found = 0;
+    for (size_t i = 0; i < a.keypoints.size(); ++i) {
+      const cv::KeyPoint& k = a.keypoints[i];
+      const double radius = 2.0 * std::pow(1.2, k.octave);
+      for (size_t j = 0; j < b.keypoints.size(); ++j) {
+        const cv::KeyPoint& q = b.keypoints[j];
+        if (std::abs(q.octave - k.octave) > 1 || cv::norm(k.pt - q.pt) > radius) continue;
+        if (cv::norm(a.descriptors.row(static_cast<int>(i)), b.descriptors.row(static_cast<int>(j)), cv::NORM_HAMMING) <= 75) {
+          ++found;
+          break;
+        }
+      }
+    }
+    return static_cast<double>(found) / static_cast<double>(std::max<size_t>(1, a.keypoints.size()));
+  };
+  for (const char* family : {"posters", "brick", "panelling", "speckle"}) {
+    SCOPED_TRACE(family);
+    const OrbFeatures a = orb.Extract(RenderWall(family, 1)), b = orb.Extract(RenderWall(family, 2));
+    ASSERT_GT(a.keypoints.size(), 150u);
+    EXPECT_DOUBLE_EQ(found_again(a, a), 1.0);
+    const double share = found_again(a, b);
+    std::printf("%-9s %4zu keypoints, %.2f found again under another noise seed\n", family, a.keypoints.size(), share);
+    EXPECT_GT(share, 0.30);
+    EXPECT_LT(share, 0.90);  // the finest levels are noise-bound (a change that fixes that should say so here)
+  }
 }
 
 TEST(Sequence, ReadsARenderedFolderLikeACamera) {
