@@ -14,6 +14,7 @@
 #include "slam/orb_extractor.h"
 #include "slam/room_dictionary.h"
 #include "slam/sequence.h"
+#include "slam/system.h"
 #include "slam/undistort.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
@@ -114,11 +115,6 @@ TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
   EXPECT_GT(unambiguous, 0);
 }
 
-// The texture families as the front end sees them: a wall of each filling the view at
-// 1.2 m (1 sample a pixel, the default sensor model), ORB keypoints counted. Plaster,
-// wood grain and smooth noise are the feature-poor end (a seq04 room in wood grain, seq05's
-// noise wall seen close: tracking lost); wood panelling (joints, knots) and speckled stone
-// (hard-edged grains) are their trackable counterparts.
 // A wall of one texture family filling the view at 1.2 m, rendered at 1 sample a pixel
 // with this sensor-noise seed, in grey.
 cv::Mat RenderWall(const std::string& family, uint32_t seed) {
@@ -147,6 +143,11 @@ trajectory:
   return grey;
 }
 
+// The texture families as the front end sees them: a wall of each filling the view at
+// 1.2 m (1 sample a pixel, the default sensor model), ORB keypoints counted. Plaster,
+// wood grain and smooth noise are the feature-poor end (a seq04 room in wood grain, seq05's
+// noise wall seen close: tracking lost); wood panelling (joints, knots) and speckled stone
+// (hard-edged grains) are their trackable counterparts.
 TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
   const OrbExtractor orb;
   std::map<std::string, size_t> count;
@@ -167,7 +168,7 @@ TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
 // same wall rendered at 1 sample a pixel with two noise seeds, a keypoint counted as
 // found again where the other frame has one within 2 px (times its level's scale), at
 // a level one apart at most and with a descriptor within tracking's match threshold
-// (SlamOptions::match_threshold, 75) - what tracking needs of a keypoint to match its map
+// (SlamOptions::match_threshold) - what tracking needs of a keypoint to match its map
 // point in the next frame. Noise decides which of a cell's FAST corners are kept and
 // where, so on these walls only 40-63 % come back (measured when written: posters 0.63
 // of 177 keypoints, brick 0.58 of 2000, panelling 0.49 of 1656, speckle 0.40 of 2000;
@@ -175,15 +176,16 @@ TEST(OrbFrontEnd, TextureFamiliesRangeFromRichToFeaturePoor) {
 // with itself gives all of them.
 TEST(OrbFrontEnd, KeypointsComeBackUnderAnotherSensorNoiseSeed) {
   const OrbExtractor orb;
-  const auto found_again = [](const OrbFeatures& a, const OrbFeatures& b) {
+  const int match_threshold = SlamOptions().match_threshold;
+  const auto found_again = [&](const OrbFeatures& a, const OrbFeatures& b) {
     int found = 0;
     for (size_t i = 0; i < a.keypoints.size(); ++i) {
       const cv::KeyPoint& k = a.keypoints[i];
-      const double radius = 2.0 * std::pow(1.2, k.octave);
+      const double radius = 2.0 * std::pow(orb.options().scale, k.octave);
       for (size_t j = 0; j < b.keypoints.size(); ++j) {
         const cv::KeyPoint& q = b.keypoints[j];
         if (std::abs(q.octave - k.octave) > 1 || cv::norm(k.pt - q.pt) > radius) continue;
-        if (cv::norm(a.descriptors.row(static_cast<int>(i)), b.descriptors.row(static_cast<int>(j)), cv::NORM_HAMMING) <= 75) {
+        if (cv::norm(a.descriptors.row(static_cast<int>(i)), b.descriptors.row(static_cast<int>(j)), cv::NORM_HAMMING) <= match_threshold) {
           ++found;
           break;
         }
