@@ -76,8 +76,8 @@ void AddRunCommand(CLI::App& app) {
                "gives (experimental)");
   cmd->add_flag("--no-backtrack", [a](int64_t) { a->options.slam.backtrack = false; },
                "do not track the frames lost before a resumption backwards from it (ablation)");
-  cmd->add_flag("--semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = true; },
-               "semantic mode: optimise the whole map when a wall or room is re-visited (experimental)");
+  cmd->add_flag("--no-semantic-loops", [a](int64_t) { a->options.slam.semantic_loops = false; },
+               "semantic mode: no whole-map optimisation when a wall or room is re-visited (ablation)");
   cmd->add_flag("--no-rooms", [a](int64_t) { a->options.slam.room_layer.enabled = false; },
                "semantic mode: walls only, no room nodes (ablation)");
   cmd->add_flag("--no-room-structure", [a](int64_t) { a->options.slam.room_layer.structure = false; },

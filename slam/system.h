@@ -141,10 +141,14 @@ struct SlamOptions {
   double new_point_min_depth_ratio = 0.5;
   LocalBaOptions ba;
   bool global_ba = true;  // GlobalOptimise does something (off: the local adjustments only)
-  // Semantic mode: a wall or room re-visited optimises the whole map. Off by default:
-  // on corridor_small (1 spp) it split walls (0.077 -> 0.107 m ATE), on seq01/seq04
-  // (60 s) it changed little (see the README).
-  bool semantic_loops = false;
+  // Semantic mode: a wall or room re-visited (a marker joins a wall, or a wall a room,
+  // none of whose other members the local window sees) optimises the whole map. On by
+  // default (`--no-semantic-loops` is the ablation): over the frames both tracked, the
+  // ci forms' semantic runs (three seeds, 27 runs) summed 7.28 m with it against 8.81 m
+  // without (worse in 5 runs, better in 13), and at full length (30 frames/s, 4 spp,
+  // seeds 1-3) seq01 went 0.808 -> 0.607 m and seq06 1.022 -> 0.316 m (baseline 0.945
+  // and 0.297 m; README).
+  bool semantic_loops = true;
   // Marker loop closure (UcoSLAM's): a mapped marker that no keyframe has seen for
   // loop_min_keyframes keyframes, none of whose keyframes is covisible with the tracking
   // reference keyframe, is held out of tracking when it comes back into view (its pose

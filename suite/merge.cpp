@@ -18,6 +18,7 @@
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "eval/pose_error.h"
+#include "eval/statistics.h"
 #include "eval/tables.h"
 #include "suite/process.h"
 #include "suite/suite.h"
@@ -81,11 +82,14 @@ std::optional<double> At(const Json& j, std::initializer_list<const char*> path)
 // vs_baseline: a variant's SE(3) ATE RMSE against the baseline's of the same scene, each
 // over the frames both runs of a seed tracked (the two may be lost in different places);
 // the mean over the seeds both ran, as a ratio minus 1. `common` is the mean share of
-// the variant's tracked frames the comparison covers.
+// the variant's tracked frames the comparison covers. `per_seed` keeps each seed's own
+// ratio minus 1: whether a mean change is the scene's or one seed's (a run that loses
+// its map at one turn moves a three-seed mean by hundreds of percent).
 struct Paired {
   Value vs;                              // the ratio minus 1, or why it is absent
   double mine_m = 0.0, base_m = 0.0;     // mean RMSEs over the common frames
   double common = 0.0;
+  std::vector<std::pair<int, double>> per_seed;  // (seed, ratio minus 1), seeds in run order
 };
 Paired VsBaseline(const std::vector<const RunRecord*>& mine, const std::vector<const RunRecord*>& base) {
   Paired p;
@@ -115,6 +119,7 @@ Paired VsBaseline(const std::vector<const RunRecord*>& mine, const std::vector<c
       const eval::CommonAte c = eval::ComputeAteOverCommonPoses(ReadTrajectory(gt), est, ReadTrajectory(tb), o, gt, ta, tb);
       sum_mine += c.a.stats.rmse;
       sum_base += c.b.stats.rmse;
+      if (c.b.stats.rmse > 0.0) p.per_seed.emplace_back(r->seed, c.a.stats.rmse / c.b.stats.rmse - 1.0);
       share += est.size() ? static_cast<double>(c.common) / static_cast<double>(est.size()) : 0.0;
       ++n;
     } catch (const InputError& e) {
@@ -536,6 +541,30 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   ablation += "\n\nvs baseline: the variant's SE(3) ATE RMSE against the baseline's, both over the frames both "
               "runs tracked (in brackets: their share of the variant's tracked frames); the RMSE columns are each "
               "run's own, over the frames it tracked.\n";
+  // Seed by seed: the same comparison for each seed on its own.
+  std::string by_seed;
+  for (const std::string& scene : scenes) {
+    for (const std::string& v : variants) {
+      const Paired* p = v == "baseline" ? nullptr : paired(scene, v);
+      if (!p || p->per_seed.size() < 2) continue;
+      std::vector<double> changes;
+      std::string list;
+      int better = 0;
+      for (const auto& [seed, change] : p->per_seed) {
+        list += (list.empty() ? "" : ", ") + std::string("s") + std::to_string(seed) + " " + FormatFigure("vs_baseline", change);
+        changes.push_back(change);
+        better += change < 0.0 ? 1 : 0;
+      }
+      by_seed += "| " + scene + " | " + v + " | " + list + " | " + std::to_string(better) + " of " +
+                 std::to_string(changes.size()) + " | " + FormatFigure("vs_baseline", eval::ComputeStatistics(changes).median) + " |\n";
+    }
+  }
+  if (!by_seed.empty()) {
+    ablation += "\n| Scene | Variant | vs baseline, seed by seed | seeds better | median |\n|---|---|---|---:|---:|\n" +
+                by_seed +
+                "\nSeed by seed: each seed's variant against the same seed's baseline, over the frames both tracked; "
+                "the mean change above is the ratio of the mean RMSEs, which one seed's failure can carry.\n";
+  }
   WriteFileAtomic(out("ablation.md"), ablation);
 
   // Walls and rooms (as `mhslam eval table --kind walls|rooms`).
@@ -603,8 +632,10 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
       const Value vs = value(scene, v, "vs_baseline");
       if (vs.mean && v != "baseline") {
         const Paired* p = paired(scene, v);
+        Json per_seed = Json::array();
+        for (const auto& [seed, change] : p->per_seed) per_seed.push_back({{"seed", seed}, {"change", change}});
         f["vs_baseline"] = {{"mean", *vs.mean}, {"common_share", p->common}, {"rmse_common_m", p->mine_m},
-                            {"baseline_rmse_common_m", p->base_m}};
+                            {"baseline_rmse_common_m", p->base_m}, {"per_seed", per_seed}};
       }
       jcells.push_back({{"scene", scene}, {"variant", v}, {"runs", rs->size()}, {"figures", f}});
     }

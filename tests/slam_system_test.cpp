@@ -1064,7 +1064,16 @@ struct SemanticBounds {
   double max_offset_m = 0.03;     // median wall offset
   size_t rooms = 0;               // rooms the dictionary lets the run find
   double max_room_centre_m = 0.10;
+  size_t min_semantic_loops = 0;  // re-visited walls or rooms that optimised the whole map
 };
+
+// The semantic loops of a run's stats.json (SlamOptions::semantic_loops).
+size_t SemanticLoops(const std::string& run) {
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(run + "/stats.json"));
+  size_t n = 0;
+  for (const auto& l : stats["loops"]) n += l.value("kind", "") == "semantic" ? 1 : 0;
+  return n;
+}
 
 // The points of a run's map.ply on a wall (its `wall` property >= 0).
 size_t PointsOnWalls(const std::string& run) {
@@ -1107,6 +1116,8 @@ void ExpectSemanticHelps(const std::string& seq, const std::string& base_out, co
   EXPECT_EQ(PointsOnWalls(base_out), 0u);
   EXPECT_EQ(sem.summary.rooms, b.rooms);
   EXPECT_EQ(base.summary.rooms, 0u);
+  EXPECT_GE(SemanticLoops(sem_out), b.min_semantic_loops);
+  EXPECT_EQ(SemanticLoops(base_out), 0u);
   if (b.rooms == 0) return;
   ASSERT_TRUE(m.rooms_truth.has_value());
   ::testing::Test::RecordProperty("room_median_centre_m", std::to_string(*m.rooms_truth->median_centre_m));
@@ -1136,6 +1147,9 @@ TEST_F(SlamRun, SemanticCorridorFindsItsWalls) {
   b.max_angle_deg = 1.5;
   b.max_offset_m = 0.05;
   b.rooms = 1;  // the corridor (two-wall); the office has one labelled wall
+  // walking back, the corridor's walls are re-visited through markers mapped on the way
+  // (seeds 1-3 at 15 frames/s: one semantic loop each, at 17.7, 20.5 and 36.3 s)
+  b.min_semantic_loops = 1;
   ExpectSemanticHelps(Corridor(), tmp_->File("cor_base"), tmp_->File("cor_sem"), b);
 }
 

@@ -257,6 +257,15 @@ TEST(SuiteMerge, GatesAreMeansOverSeedsAndNameEveryFigureThatCrossedItsBound) {
   const std::string ate = ReadFile(tmp.File("out/ate.md"));
   EXPECT_THAT(ate, HasSubstr("| wall | 0.120 ± 0.028 | 0.060 | **0.100 ± 0.014** | 0.050 |"));
   EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| corridor | 0.200 | 0.210 | +5.0 % (100 %) | 0.190 | -5.0 % (100 %) |"));
+  // and seed by seed, where a scene has more than one: both seeds better, by 10 and 21 %
+  EXPECT_THAT(ReadFile(tmp.File("out/ablation.md")), HasSubstr("| wall | semantic | s1 -10.0 %, s2 -21.4 % | 2 of 2 | -15.7 % |"));
+  for (const Json& c : summary["cells"]) {
+    if (c["scene"] != "wall" || c["variant"] != "semantic") continue;
+    const Json& per_seed = c["figures"]["vs_baseline"]["per_seed"];
+    ASSERT_EQ(per_seed.size(), 2u);
+    EXPECT_EQ(per_seed[1]["seed"].get<int>(), 2);
+    EXPECT_NEAR(per_seed[1]["change"].get<double>(), 0.11 / 0.14 - 1.0, 1e-9);
+  }
   EXPECT_THAT(ReadFile(tmp.File("out/gates.md")), HasSubstr("| wall | baseline | tracked_min | 94.0 % | ≥ 90.0 % | pass |"));
   EXPECT_THAT(ReadFile(tmp.File("out/index.md")), HasSubstr("Gates: 4 of 7 failed."));
   // what was run, beside the profile's description of what it asks for

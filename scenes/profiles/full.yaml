@@ -18,7 +18,9 @@ variants:
   walls: {run: [--mode, semantic, --no-rooms], about: "walls only, no room nodes"}
   rooms_eqs: {run: [--mode, semantic, --no-room-structure], about: "walls and rooms with the paper's factors only (no parallel/perpendicular walls)"}
   point_plane: {run: [--mode, semantic, --point-plane], about: "walls and rooms plus point-on-wall factors for the map points on the walls"}
-  # not run by default: `--variants ... loops semantic_loops --every-scene` (README, loop closure)
+  # not run by default: `--variants ... loops semantic_loops --every-scene` (README, loop closure),
+  # and the semantic mode without its semantic loop closure (on by default since it measured better)
+  no_semantic_loops: {run: [--mode, semantic, --no-semantic-loops], about: "semantic without the whole-map optimisation at a re-visited wall or room"}
   loops: {run: [--mode, baseline, --loops], about: "baseline with marker and keypoint loop closure"}
   semantic_loops: {run: [--mode, semantic, --loops], about: "semantic with marker and keypoint loop closure"}
 default_variants: [baseline, semantic, walls, rooms_eqs, point_plane]
