@@ -546,7 +546,7 @@ MergeOutcome MergeSuite(const std::vector<std::string>& dirs, const std::string&
   for (const std::string& scene : scenes) {
     for (const std::string& v : variants) {
       const Paired* p = v == "baseline" ? nullptr : paired(scene, v);
-      if (!p || p->per_seed.size() < 2) continue;
+      if (!p || !p->vs.mean || p->per_seed.size() < 2) continue;  // as the mean: every seed of both, or none
       std::vector<double> changes;
       std::string list;
       int better = 0;
