@@ -4,9 +4,19 @@
 // when the second solution is clearly worse (error ratio >= min_ratio, UcoSLAM's 3);
 // otherwise later views resolve it.
 //
-// Corner refinement: cornerSubPix with a half-window adapted to the marker's cell size
-// (about 0.4 cells, 2-5 px). OpenCV's fixed 5 px window reaches the inner bits' corners
-// on small markers: measured on rendered frames, 1-2 px errors at 20 px a side.
+// Corner refinement, in two steps. First cornerSubPix with a half-window adapted to the
+// marker's cell size (about 0.4 cells, 2-5 px): OpenCV's fixed 5 px window reaches the
+// inner bits' corners on small markers (measured on rendered frames, 1-2 px errors at
+// 20 px a side). cornerSubPix still puts the corners 0.4 px inside the true ones on
+// rendered frames (tests/slam_frontend_test.cpp): the camera's tone curve brightens a
+// blurred edge, and on a blurred convex corner the gradients pull the estimate inwards.
+// The markers then look 2 % smaller, so 2 % farther, and the map's metric scale is off
+// by as much. So, second, each side of the black border is fitted as a straight line
+// (in the undistorted image) through the points where the intensity, the tone curve
+// undone, is halfway between the border's black and the margin's white; the corners are
+// the sides' crossings (on rendered frames: 0.02 px outwards, the side within 0.3 %).
+// The tone curve is the camera's: `gamma` 2.2, the common display encoding, or 1 for a
+// linear camera. Where a side cannot be fitted, cornerSubPix's corners stay.
 #pragma once
 
 #include <array>
@@ -26,6 +36,10 @@ struct MarkerDetectorOptions {
   double marker_size = 0.17;   // metres, side of the black square
   double min_ratio = 3.0;      // IPPE error ratio above which one view's pose is trusted
   double min_side_px = 12.0;   // smaller detections are dropped (too few pixels a cell)
+  // Corners as the crossings of the black border's four sides, each fitted to where the
+  // intensity, the camera's tone curve undone, is halfway between black and white.
+  bool edge_refinement = true;
+  double gamma = 2.2;          // the camera's tone curve exponent (8-bit value = linear^(1/gamma))
   void Check() const;          // throws InputError
 };
 

@@ -15,6 +15,8 @@ class PixelUndistorter {
   explicit PixelUndistorter(const CameraCalibration& calibration);
   // Distorted pixels in, undistorted pixels (same K) out; a copy without distortion.
   void Apply(const std::vector<cv::Point2f>& in, std::vector<cv::Point2f>* out) const;
+  // The inverse: undistorted pixels in, distorted pixels out.
+  void Distort(const std::vector<cv::Point2f>& in, std::vector<cv::Point2f>* out) const;
 
  private:
   bool identity_ = true, fisheye_ = false;

@@ -26,7 +26,11 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// ../shared/testdata/README.md: the upstream test's calibration and asserted corners.
+// ../shared/testdata/README.md: the upstream test's calibration and asserted corners,
+// which are OpenCV's CORNER_REFINE_SUBPIX corners. cornerSubPix alone reproduces them;
+// the side fits (the default) move them outwards by 0.35-1.1 px (mean 0.7 px). On these
+// sharp photos with their sharpened edges there is no truth to tell which is right; on
+// rendered frames, where there is, the side fits are (CornersOnRenderedFramesAreUnbiased).
 TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
   if (!testing::RequireTestdata("images/tag_01_d7_14cm.png")) return;
   CameraCalibration k;
@@ -37,10 +41,6 @@ TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
   k.cx = 655.8639244150409;
   k.cy = 490.6140221242933;
   k.distortion = {0.1349735087283542, -0.2335869827451621, 0.0006697030315075139, 0.004846737465872353, 0};
-  MarkerDetectorOptions o;
-  o.dictionary = "DICT_5X5_1000";
-  o.marker_size = 0.14;
-  const MarkerDetector detector(o, k);
   struct Expected {
     const char* file;
     int id;
@@ -50,23 +50,39 @@ TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
       {"tag_245-246_d7_14cm.png", 245, {307.68246, 157.38346, 545.10131, 167.04420, 540.11614, 403.27578, 305.64746, 395.01422}},
       {"tag_245-246_d7_14cm.png", 246, {671.51892, 173.46070, 900.29650, 178.44973, 895.06933, 407.39855, 666.39910, 403.12911}},
   };
-  double worst = 0.0;
-  for (const Expected& e : expected) {
-    const cv::Mat grey = cv::imread(testing::TestdataPath(std::string("images/") + e.file), cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(grey.empty()) << e.file;
-    const auto found = detector.Detect(grey);
-    const auto it = std::find_if(found.begin(), found.end(), [&](const MarkerObservation& m) { return m.id == e.id; });
-    ASSERT_NE(it, found.end()) << e.file << " id " << e.id;
-    for (int c = 0; c < 4; ++c) {
-      const double err = (it->corners_px[c] - Eigen::Vector2d(e.c[2 * c], e.c[2 * c + 1])).norm();
-      worst = std::max(worst, err);
-      EXPECT_LT(err, 0.5) << e.file << " id " << e.id << " corner " << c;
+  for (const bool edges : {false, true}) {
+    MarkerDetectorOptions o;
+    o.dictionary = "DICT_5X5_1000";
+    o.marker_size = 0.14;
+    o.edge_refinement = edges;
+    const MarkerDetector detector(o, k);
+    const double bound = edges ? 1.3 : 0.5;
+    double worst = 0.0;
+    for (const Expected& e : expected) {
+      const cv::Mat grey = cv::imread(testing::TestdataPath(std::string("images/") + e.file), cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(grey.empty()) << e.file;
+      const auto found = detector.Detect(grey);
+      const auto it = std::find_if(found.begin(), found.end(), [&](const MarkerObservation& m) { return m.id == e.id; });
+      ASSERT_NE(it, found.end()) << e.file << " id " << e.id;
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+      for (int c = 0; c < 4; ++c) centre += 0.25 * Eigen::Vector2d(e.c[2 * c], e.c[2 * c + 1]);
+      for (int c = 0; c < 4; ++c) {
+        const Eigen::Vector2d published(e.c[2 * c], e.c[2 * c + 1]);
+        const Eigen::Vector2d d = it->corners_px[c] - published;
+        worst = std::max(worst, d.norm());
+        EXPECT_LT(d.norm(), bound) << e.file << " id " << e.id << " corner " << c << (edges ? " (side fits)" : "");
+        // the side fits differ by moving the corner outwards, not sideways
+        if (edges) {
+          EXPECT_GT(d.dot((published - centre).normalized()), 0.7 * d.norm()) << e.file << " corner " << c;
+        }
+      }
+      // 14 cm at well under a metre: a sane pose in front of the camera
+      EXPECT_GT(it->T_c_m[0].translation().z(), 0.2);
+      EXPECT_LT(it->T_c_m[0].translation().z(), 1.5);
     }
-    // 14 cm at well under a metre: a sane pose in front of the camera
-    EXPECT_GT(it->T_c_m[0].translation().z(), 0.2);
-    EXPECT_LT(it->T_c_m[0].translation().z(), 1.5);
+    std::printf("%s: worst corner difference to the published ones %.3f px\n",
+                edges ? "side fits" : "cornerSubPix alone", worst);
   }
-  std::printf("worst corner difference to the published ones: %.3f px\n", worst);
 }
 
 // With the sensor's noise but without motion blur and rolling shutter (whose skew of
@@ -113,6 +129,124 @@ TEST(MarkerFrontEnd, IppePosesOnRenderedFramesMatchTheTruth) {
   EXPECT_EQ(resolvable, checked);          // one of the two IPPE solutions is the truth
   EXPECT_EQ(unambiguous_right, unambiguous);  // the trusted ones are right
   EXPECT_GT(unambiguous, 0);
+}
+
+// Marker corners against their true projections on rendered frames of seq01 (two a
+// second over its first minute: markers 12-90 px a side, head-on and at grazing angles)
+// with the default sensor model (noise, vignetting, the 2.2 tone curve) but without
+// motion blur and rolling shutter: medians over the marker views of the corners' offset
+// along the outward diagonal and of the relative error of the sides, and the corners'
+// RMS error.
+struct CornerErrors {
+  double radial_px = 0.0, side_rel = 0.0, rms_px = 0.0;
+  int views = 0;
+};
+
+class RenderedCorners {
+ public:
+  explicit RenderedCorners(const std::array<double, 5>& distortion = {}) {
+    using namespace mhslam::synth;
+    Scene scene = LoadScene(mhslam::testing::SourcePath("scenes/seq01.yaml"));
+    scene.camera.calibration.distortion = distortion;
+    scene.sensor.motion_blur = false;
+    scene.sensor.rolling_shutter = false;
+    calibration_ = scene.camera.calibration;
+    const SceneGeometry g = BuildGeometry(scene);
+    const Motion motion(scene.trajectory);
+    const Renderer renderer(scene, g);
+    for (const MarkerGeometry& m : g.markers) corners_w_[m.id] = m.corners_w;
+    for (int f = 0; f < 120; ++f) {
+      const double t = 0.5 * f;
+      cv::Mat grey;
+      cv::cvtColor(renderer.RenderFrame(motion, t, f), grey, cv::COLOR_BGR2GRAY);
+      frames_.push_back({grey, motion.T_w_c(t).inverse()});
+    }
+  }
+
+  CornerErrors Measure(const MarkerDetectorOptions& o) const {
+    const CameraCalibration& k = calibration_;
+    const MarkerDetector detector(o, k);
+    std::vector<double> radial, side;
+    double sse = 0.0;
+    int corners = 0;
+    for (const auto& [grey, T_c_w] : frames_) {
+      for (const MarkerObservation& m : detector.Detect(grey)) {
+        std::vector<cv::Point3d> in;
+        for (const Eigen::Vector3d& c : corners_w_.at(m.id)) {
+          const Eigen::Vector3d p = T_c_w * c;
+          in.emplace_back(p.x(), p.y(), p.z());
+        }
+        std::vector<cv::Point2d> projected;
+        cv::projectPoints(in, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Matx33d(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1),
+                          std::vector<double>(k.distortion.begin(), k.distortion.end()), projected);
+        std::array<Eigen::Vector2d, 4> px;
+        for (int i = 0; i < 4; ++i) px[i] = {projected[static_cast<size_t>(i)].x, projected[static_cast<size_t>(i)].y};
+        const Eigen::Vector2d centre = 0.25 * (px[0] + px[1] + px[2] + px[3]);
+        double r = 0.0, s_true = 0.0, s_found = 0.0;
+        for (int i = 0; i < 4; ++i) {
+          const Eigen::Vector2d e = m.corners_px[i] - px[i];
+          r += 0.25 * e.dot((px[i] - centre).normalized());
+          sse += e.squaredNorm();
+          ++corners;
+          s_true += (px[(i + 1) % 4] - px[i]).norm();
+          s_found += (m.corners_px[(i + 1) % 4] - m.corners_px[i]).norm();
+        }
+        radial.push_back(r);
+        side.push_back(s_found / s_true - 1.0);
+      }
+    }
+    CornerErrors out;
+    out.views = static_cast<int>(radial.size());
+    if (radial.empty()) return out;
+    const auto median = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    out.radial_px = median(radial);
+    out.side_rel = median(side);
+    out.rms_px = std::sqrt(sse / corners);
+    return out;
+  }
+
+ private:
+  CameraCalibration calibration_;
+  std::map<int, std::array<Eigen::Vector3d, 4>> corners_w_;
+  std::vector<std::pair<cv::Mat, Pose3>> frames_;
+};
+
+// cornerSubPix finds the corners of the black border 0.4 px inside the true ones: the
+// tone curve brightens the blurred edge (half of it), and on a blurred convex corner
+// the gradients pull its estimate inwards (the rest). The markers look 2 % smaller,
+// hence 2 % farther: the map's metric scale off by as much. Fitting the sides where
+// the linear intensity is halfway between black and white removes both.
+TEST(MarkerFrontEnd, CornersOnRenderedFramesAreUnbiased) {
+  const RenderedCorners frames;
+  MarkerDetectorOptions o;
+  const CornerErrors edges = frames.Measure(o);
+  o.edge_refinement = false;
+  const CornerErrors subpix = frames.Measure(o);
+  std::printf("%d marker views: side fits radial %+.3f px, side %+.2f %%, RMS %.3f px; cornerSubPix alone %+.3f px, "
+              "%+.2f %%, RMS %.3f px\n",
+              edges.views, edges.radial_px, 100.0 * edges.side_rel, edges.rms_px, subpix.radial_px,
+              100.0 * subpix.side_rel, subpix.rms_px);
+  ASSERT_GT(edges.views, 40);
+  EXPECT_LT(std::abs(edges.radial_px), 0.08);
+  EXPECT_LT(std::abs(edges.side_rel), 0.005);
+  EXPECT_LT(edges.rms_px, 0.3);
+  EXPECT_LT(subpix.radial_px, -0.2);  // what the side fits correct
+}
+
+// The same through a lens with strong radial distortion: the sides are fitted straight in
+// the undistorted image.
+TEST(MarkerFrontEnd, CornersThroughLensDistortionAreUnbiased) {
+  const RenderedCorners frames({-0.25, 0.08, 0.0, 0.0, 0.0});
+  const CornerErrors edges = frames.Measure(MarkerDetectorOptions{});
+  std::printf("%d marker views: side fits radial %+.3f px, side %+.2f %%, RMS %.3f px\n", edges.views,
+              edges.radial_px, 100.0 * edges.side_rel, edges.rms_px);
+  ASSERT_GT(edges.views, 40);
+  EXPECT_LT(std::abs(edges.radial_px), 0.08);
+  EXPECT_LT(std::abs(edges.side_rel), 0.005);
+  EXPECT_LT(edges.rms_px, 0.3);
 }
 
 // A wall of one texture family filling the view at 1.2 m, rendered at 1 sample a pixel
@@ -246,7 +380,7 @@ TEST(Sequence, ReadsARenderedFolderLikeACamera) {
 
 // Both distortion models: pixels distorted by OpenCV's forward model come back to the
 // pinhole pixels they were made from.
-TEST(Undistort, BothModelsInvertTheirForwardModel) {
+TEST(Undistort, BothModelsInvertTheirForwardModelAndBack) {
   CameraCalibration k;
   std::vector<cv::Point3f> rays;
   for (float x = -0.5f; x <= 0.5f; x += 0.25f) {
@@ -265,13 +399,17 @@ TEST(Undistort, BothModelsInvertTheirForwardModel) {
       const std::vector<double> D(k.distortion.begin(), k.distortion.end());
       cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D, distorted);
     }
-    std::vector<cv::Point2f> out;
-    PixelUndistorter(k).Apply(distorted, &out);
+    std::vector<cv::Point2f> out, back;
+    const PixelUndistorter undistort(k);
+    undistort.Apply(distorted, &out);
+    undistort.Distort(out, &back);  // and back again
     ASSERT_EQ(out.size(), rays.size());
+    ASSERT_EQ(back.size(), rays.size());
     double moved = 0.0;
     for (size_t i = 0; i < rays.size(); ++i) {
       const cv::Point2f pinhole(static_cast<float>(k.fx * rays[i].x + k.cx), static_cast<float>(k.fy * rays[i].y + k.cy));
       EXPECT_LT(cv::norm(out[i] - pinhole), 0.02) << DistortionModelName(model) << " " << i;
+      EXPECT_LT(cv::norm(back[i] - distorted[i]), 0.02) << DistortionModelName(model) << " " << i;
       moved = std::max(moved, cv::norm(distorted[i] - pinhole));
     }
     EXPECT_GT(moved, 5.0) << "the distortion must matter for the test to mean something";
