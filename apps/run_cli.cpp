@@ -35,11 +35,12 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--dictionary", a->dictionary, "ArUco dictionary (default: rooms.yaml's, else DICT_APRILTAG_36h11)");
   cmd->add_option("--marker-size", a->marker_size, "marker side, metres (default: rooms.yaml's, else 0.17)");
   cmd->add_option("--features", a->features, "ORB features per frame (default 2000)");
+  cmd->add_flag("--marker-edges", [a](int64_t) { a->options.slam.markers.edge_refinement = true; },
+               "marker corners from the black border's fitted sides after cornerSubPix (unbiased; experimental)");
   cmd->add_option("--marker-gamma", a->options.slam.markers.gamma,
-                  "the camera's tone curve exponent, undone where marker sides are fitted (1: a linear camera)")
+                  "with --marker-edges: the camera's tone curve exponent, undone where the sides are fitted (1: a "
+                  "linear camera)")
       ->capture_default_str();
-  cmd->add_flag("--no-marker-edges", [a](int64_t) { a->options.slam.markers.edge_refinement = false; },
-               "marker corners from cornerSubPix alone, without the side fits (ablation)");
   cmd->add_flag("--no-markers", [a](int64_t) { a->options.use_markers = false; },
                "keypoints only: ignore the markers (two-view start, arbitrary scale)");
   cmd->add_flag("--no-global-ba", [a](int64_t) { a->options.slam.global_ba = false; },

@@ -1,5 +1,6 @@
 // SLAM front end per 640x480 frame: ORB extraction (2000 features, 8 levels) and
-// marker detection with IPPE, on rendered frames.
+// marker detection with IPPE (with and without the side fits of the corners), on
+// rendered frames.
 #include <benchmark/benchmark.h>
 
 #include <opencv2/imgproc.hpp>
@@ -33,13 +34,16 @@ void BM_OrbExtract(benchmark::State& state) {
 }
 BENCHMARK(BM_OrbExtract)->Unit(benchmark::kMillisecond);
 
+// Argument: 0 with cornerSubPix alone (the default), 1 with the side fits.
 void BM_MarkerDetect(benchmark::State& state) {
-  const mhslam::slam::MarkerDetector detector({}, mhslam::CameraCalibration{});
+  mhslam::slam::MarkerDetectorOptions options;
+  options.edge_refinement = state.range(0) != 0;
+  const mhslam::slam::MarkerDetector detector(options, mhslam::CameraCalibration{});
   size_t n = 0;
   for (auto _ : state) n = detector.Detect(Frame()).size();
   state.counters["markers"] = static_cast<double>(n);
 }
-BENCHMARK(BM_MarkerDetect)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MarkerDetect)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -16,7 +16,8 @@
 // undone, is halfway between the border's black and the margin's white; the corners are
 // the sides' crossings (on rendered frames: 0.02 px outwards, the side within 0.3 %).
 // The tone curve is the camera's: `gamma` 2.2, the common display encoding, or 1 for a
-// linear camera. Where a side cannot be fitted, cornerSubPix's corners stay.
+// linear camera. Where a side cannot be fitted, cornerSubPix's corners stay. Off by
+// default for now (MarkerDetectorOptions::edge_refinement).
 #pragma once
 
 #include <array>
@@ -38,7 +39,12 @@ struct MarkerDetectorOptions {
   double min_side_px = 12.0;   // smaller detections are dropped (too few pixels a cell)
   // Corners as the crossings of the black border's four sides, each fitted to where the
   // intensity, the camera's tone curve undone, is halfway between black and white.
-  bool edge_refinement = true;
+  // Experimental, off by default (`mhslam run --marker-edges`): the corners are right,
+  // but at full length (three seeds) the baseline lost seq02's scale in two seeds of
+  // three (4.3 and 8.4 m against 0.13 and 1.74 m): after a stretch tracked on one marker,
+  // the mapped markers' corners are outliers to the drifting map and are not used
+  // (README, "Marker corners").
+  bool edge_refinement = false;
   double gamma = 2.2;          // the camera's tone curve exponent (8-bit value = linear^(1/gamma))
   void Check() const;          // throws InputError
 };

@@ -27,8 +27,8 @@ namespace {
 using ::testing::HasSubstr;
 
 // ../shared/testdata/README.md: the upstream test's calibration and asserted corners,
-// which are OpenCV's CORNER_REFINE_SUBPIX corners. cornerSubPix alone reproduces them;
-// the side fits (the default) move them outwards by 0.35-1.1 px (mean 0.7 px). On these
+// which are OpenCV's CORNER_REFINE_SUBPIX corners. cornerSubPix alone (the default)
+// reproduces them; the side fits move them outwards by 0.35-1.1 px (mean 0.7 px). On these
 // sharp photos with their sharpened edges there is no truth to tell which is right; on
 // rendered frames, where there is, the side fits are (CornersOnRenderedFramesAreUnbiased).
 TEST(MarkerFrontEnd, RealPhotosReproduceThePublishedCorners) {
@@ -222,6 +222,7 @@ class RenderedCorners {
 TEST(MarkerFrontEnd, CornersOnRenderedFramesAreUnbiased) {
   const RenderedCorners frames;
   MarkerDetectorOptions o;
+  o.edge_refinement = true;
   const CornerErrors edges = frames.Measure(o);
   o.edge_refinement = false;
   const CornerErrors subpix = frames.Measure(o);
@@ -240,7 +241,9 @@ TEST(MarkerFrontEnd, CornersOnRenderedFramesAreUnbiased) {
 // the undistorted image.
 TEST(MarkerFrontEnd, CornersThroughLensDistortionAreUnbiased) {
   const RenderedCorners frames({-0.25, 0.08, 0.0, 0.0, 0.0});
-  const CornerErrors edges = frames.Measure(MarkerDetectorOptions{});
+  MarkerDetectorOptions o;
+  o.edge_refinement = true;
+  const CornerErrors edges = frames.Measure(o);
   std::printf("%d marker views: side fits radial %+.3f px, side %+.2f %%, RMS %.3f px\n", edges.views,
               edges.radial_px, 100.0 * edges.side_rel, edges.rms_px);
   ASSERT_GT(edges.views, 40);
