@@ -168,7 +168,9 @@ void MarkerDetectorOptions::Check() const {
   if (!FindArucoDictionary(dictionary)) throw InputError("unknown ArUco dictionary '" + dictionary + "'");
   if (!(marker_size > 0.0)) throw InputError("the marker size must be > 0 metres");
   if (!(min_ratio >= 1.0)) throw InputError("the IPPE error ratio threshold must be >= 1");
-  if (!(gamma >= 1.0 && gamma <= 3.0)) throw InputError("the camera's tone curve exponent (marker gamma) must be in [1, 3], not " + std::to_string(gamma));
+  if (!(gamma >= 1.0 && gamma <= 3.0)) {
+    throw InputError("the camera's tone curve exponent (marker gamma) must be in [1, 3], not " + std::to_string(gamma));
+  }
 }
 
 MarkerDetector::MarkerDetector(const MarkerDetectorOptions& options, const CameraCalibration& k)
@@ -182,7 +184,9 @@ MarkerDetector::MarkerDetector(const MarkerDetectorOptions& options, const Camer
   impl_->K = cv::Matx33d(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
   const float h = static_cast<float>(0.5 * options.marker_size);
   impl_->object = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};  // ArUco corner order
-  for (int v = 0; v < 256; ++v) impl_->linear[static_cast<size_t>(v)] = static_cast<float>(std::pow(v / 255.0, options.gamma));
+  for (size_t v = 0; v < impl_->linear.size(); ++v) {
+    impl_->linear[v] = static_cast<float>(std::pow(static_cast<double>(v) / 255.0, options.gamma));
+  }
 }
 
 MarkerDetector::~MarkerDetector() = default;

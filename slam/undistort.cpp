@@ -29,12 +29,16 @@ void PixelUndistorter::Distort(const std::vector<cv::Point2f>& in, std::vector<c
   const double fx = K_.at<double>(0, 0), fy = K_.at<double>(1, 1), cx = K_.at<double>(0, 2), cy = K_.at<double>(1, 2);
   if (fisheye_) {
     std::vector<cv::Point2f> normalised;
-    for (const cv::Point2f& p : in) normalised.emplace_back(static_cast<float>((p.x - cx) / fx), static_cast<float>((p.y - cy) / fy));
+    for (const cv::Point2f& p : in) {
+      normalised.emplace_back(static_cast<float>((p.x - cx) / fx), static_cast<float>((p.y - cy) / fy));
+    }
     cv::fisheye::distortPoints(normalised, *out, K_, D_);
     return;
   }
   std::vector<cv::Point3f> rays;
-  for (const cv::Point2f& p : in) rays.emplace_back(static_cast<float>((p.x - cx) / fx), static_cast<float>((p.y - cy) / fy), 1.0f);
+  for (const cv::Point2f& p : in) {
+    rays.emplace_back(static_cast<float>((p.x - cx) / fx), static_cast<float>((p.y - cy) / fy), 1.0f);
+  }
   cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K_, D_, *out);
 }
 
