@@ -87,6 +87,8 @@ std::optional<EdgeLine> FitEdge(const cv::Mat& grey, const std::array<float, 256
     }
     if (std::isfinite(best)) edge.push_back(s + best * n);
   }
+  constexpr size_t kMinPoints = 6;
+  if (edge.size() < kMinPoints) return std::nullopt;
   // Straight in the undistorted image only.
   std::vector<cv::Point2f> distorted, undistorted;
   for (const auto& e : edge) distorted.emplace_back(static_cast<float>(e.x()), static_cast<float>(e.y()));
@@ -102,8 +104,6 @@ std::optional<EdgeLine> FitEdge(const cv::Mat& grey, const std::array<float, 256
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
     return EdgeLine{mean, eig.eigenvectors().col(1)};
   };
-  constexpr size_t kMinPoints = 6;
-  if (edge.size() < kMinPoints) return std::nullopt;
   EdgeLine line = fit(edge);
   const Eigen::Vector2d normal(-line.dir.y(), line.dir.x());
   std::vector<Eigen::Vector2d> kept;
