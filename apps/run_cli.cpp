@@ -77,6 +77,9 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
                "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
+  cmd->add_flag("--carry-weak-keyframes", [a](int64_t) { a->options.slam.ba.carry_weak_keyframes = true; },
+               "whole-map optimisations leave keyframes with few observations out and carry them along with their "
+               "neighbours instead of holding them fixed (experimental)");
   cmd->add_flag("--marker-centres", [a](int64_t) { a->options.slam.ba.marker_centres = true; },
                "the bundle adjustments also use the centres of markers not mapped yet, at the distance their size "
                "gives (experimental)");

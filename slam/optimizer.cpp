@@ -4,8 +4,11 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
+#include <map>
 #include <set>
 
 #include "slam/ba_costs.h"
@@ -205,24 +208,36 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
   fixed.insert(*local.begin());
   local.erase(local.begin());
   // Points seen from one keyframe only constrain nothing here, and a keyframe with
-  // hardly any observations left would float: held fixed.
+  // hardly any observations left would float: held fixed, or, with
+  // carry_weak_keyframes, left out and carried along (LocalBaOptions).
   std::map<int, int> observations;
   for (int p = 0; p < map->num_points(); ++p) {
     const MapPoint& mp = map->point(p);
     if (mp.bad || mp.observations.size() < 2) continue;
-    points.insert(p);
     for (const auto& [k, idx] : mp.observations) ++observations[k];
   }
   for (const auto& [id, m] : map->markers()) {
     for (const auto& o : m.observations) observations[o.keyframe] += m.valid ? 4 : 0;
   }
+  std::vector<int> carried;
   for (auto it = local.begin(); it != local.end();) {
     if (observations[*it] < options.global_min_observations) {
-      fixed.insert(*it);
+      if (options.carry_weak_keyframes) {
+        carried.push_back(*it);
+      } else {
+        fixed.insert(*it);
+      }
       it = local.erase(it);
     } else {
       ++it;
     }
+  }
+  for (int p = 0; p < map->num_points(); ++p) {
+    const MapPoint& mp = map->point(p);
+    if (mp.bad) continue;
+    const auto in = std::count_if(mp.observations.begin(), mp.observations.end(),
+                                  [&](const auto& o) { return local.count(o.first) || fixed.count(o.first); });
+    if (options.carry_weak_keyframes ? in >= 2 : mp.observations.size() >= 2) points.insert(p);
   }
   std::set<int> centres;
   for (const auto& [id, m] : map->markers()) {
@@ -232,7 +247,35 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
       centres.insert(id);
     }
   }
-  return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
+  std::map<int, Pose3> before;
+  for (int k : local) before[k] = map->keyframe(k).T_c_w;
+  LocalBaStats stats = AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
+  stats.carried_keyframes = static_cast<int>(carried.size());
+  // A carried keyframe takes the correction (in the world: T_w_c after = C * T_w_c
+  // before) of the adjusted keyframes either side of it in time, interpolated by its
+  // stamp, so that a stretch of them bends and stretches with the map around it; past
+  // the last (or before the first) adjusted one, that one's.
+  auto correction = [&](int a) -> Pose3 { return map->keyframe(a).T_c_w.inverse() * before.at(a); };
+  for (int k : carried) {
+    const auto next = before.lower_bound(k);
+    if (before.empty()) break;
+    Pose3 C;
+    if (next == before.end()) {
+      C = correction(std::prev(next)->first);
+    } else if (next == before.begin()) {
+      C = correction(next->first);
+    } else {
+      const int a = std::prev(next)->first, b = next->first;
+      const double ta = map->keyframe(a).stamp, tb = map->keyframe(b).stamp;
+      const double alpha = tb > ta ? std::clamp((map->keyframe(k).stamp - ta) / (tb - ta), 0.0, 1.0) : 0.5;
+      const Pose3 Ca = correction(a), Cb = correction(b);
+      C = Pose3::Identity();
+      C.linear() = Ca.linear() * ExpSO3(alpha * LogSO3(Ca.linear().transpose() * Cb.linear()));
+      C.translation() = (1.0 - alpha) * Ca.translation() + alpha * Cb.translation();
+    }
+    map->keyframe(k).T_c_w = map->keyframe(k).T_c_w * C.inverse();
+  }
+  return stats;
 }
 
 namespace {

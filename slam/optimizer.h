@@ -51,6 +51,15 @@ struct LocalBaOptions {
   int iterations = 6;            // before and again after removing outliers
   int global_iterations = 15;    // GlobalBundleAdjustment's, likewise
   int global_min_observations = 30;  // ... which holds keyframes with fewer (a marker counts 4)
+  // ... or leaves them out and carries them along: each takes the correction of the
+  // adjusted keyframes before and after it, interpolated by its stamp. Held fixed where
+  // the map had drifted, they pin its scale there (seq01 seed 1 with unbiased marker
+  // corners: 65 of 465 keyframes held the final map 5 % small, SE(3) ATE 0.63 m; carried,
+  // 0.20 m). Experimental, off by default: with cornerSubPix's corners (2 % small, see
+  // MarkerDetectorOptions::edge_refinement) the freed map takes their scale, and over
+  // three seeds at full length two semantic runs lost their way back (seq02 seed 2,
+  // seq06 seed 1; README).
+  bool carry_weak_keyframes = false;
   double marker_sigma_px = 1.0;  // marker corner measurement sigma
   // UcoSLAM's markersOptWeight / minMarkersForMaxWeight: visible markers carry up to
   // this fraction of the total weight of a view (all of it with this many markers),
@@ -112,6 +121,7 @@ double MarkerCornerWeight(const LocalBaOptions& options, double point_weight, in
 
 struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
+  int carried_keyframes = 0;  // global: left out, moved with their nearest adjusted keyframe
   int observations = 0, outliers_removed = 0;  // residual blocks of every kind; point ones removed
   int point_factors = 0, marker_factors = 0;   // reprojections
   int marker_centre_factors = 0;               // centres of markers not mapped yet

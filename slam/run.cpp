@@ -139,7 +139,8 @@ std::string TrajectoryTum(const System& system) {
 }
 
 nlohmann::json BaJson(const LocalBaStats& b) {
-  return {{"local_keyframes", b.local_keyframes}, {"fixed_keyframes", b.fixed_keyframes}, {"points", b.points},
+  return {{"local_keyframes", b.local_keyframes}, {"fixed_keyframes", b.fixed_keyframes},
+          {"carried_keyframes", b.carried_keyframes}, {"points", b.points},
           {"markers", b.markers}, {"observations", b.observations}, {"outliers_removed", b.outliers_removed},
           {"point_factors", b.point_factors}, {"marker_factors", b.marker_factors},
           {"marker_centre_factors", b.marker_centre_factors},
@@ -311,7 +312,8 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
   for (const FrameResult& r : system.results()) {
     if (!r.semantic_loop) continue;
     loops.push_back({{"frame", r.index}, {"stamp", r.stamp}, {"kind", "semantic"}, {"reason", r.loop_reason},
-                     {"keyframes", r.global_ba.local_keyframes + r.global_ba.fixed_keyframes},
+                     {"keyframes", r.global_ba.local_keyframes + r.global_ba.fixed_keyframes +
+                                       r.global_ba.carried_keyframes},
                      {"ms", r.global_ba.seconds * 1e3}});
   }
   j["loops"] = loops;

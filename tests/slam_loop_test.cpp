@@ -1,12 +1,16 @@
 // Loop correction pieces on known truth: a drifted chain of keyframes pulled back by
-// a loop prior through the pose graph, the essential graph's edges, and points and
-// markers carried rigidly with their keyframes.
+// a loop prior through the pose graph, the essential graph's edges, points and markers
+// carried rigidly with their keyframes, and the global adjustment taking a shrunk map
+// back to the markers' scale.
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "core/calibration.h"
+#include "slam/frame.h"
 #include "slam/map.h"
+#include "slam/optimizer.h"
 #include "slam/pose_graph.h"
 #include "slam/se3.h"
 
@@ -117,6 +121,116 @@ TEST(PoseGraph, PointsAndMarkersMoveRigidlyWithTheirKeyFrames) {
   EXPECT_LT((q.position - q_before).norm(), 1e-12);
   EXPECT_NEAR(p.normal.norm(), 1.0, 1e-12);
   EXPECT_GT((p.normal - Eigen::Vector3d(0, 0, 1)).norm(), 0.1);  // turned with the keyframe
+}
+
+// A map 5 % small (a monocular map's scale drift) with exact views: twelve keyframes
+// 20 cm apart along a wall 2 m away, 400 points on it, two 17 cm markers, and one
+// keyframe (the seventh) that sees twelve points and no marker. The points cannot tell
+// the scale; the markers' corners can. Held fixed where it had drifted (the default),
+// the weak keyframe pins the map: the scale stays 0.946, the last keyframe 12 cm off.
+// Carried (LocalBaOptions::carry_weak_keyframes), only the first keyframe is held: the
+// map comes back to its true size, and the weak keyframe, left out of the adjustment,
+// moves with its neighbours.
+TEST(GlobalAdjustment, MarkersTakeAShrunkMapToTheirScalePastAWeakKeyFrame) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  const ScalePyramid pyramid(8, 1.2);
+  const int n = 12, weak = 6;
+  const double shrink = 0.95;
+  const Eigen::Vector3d c0(0.0, -1.0, 1.3);  // the first camera's centre: the shrink is about it
+  auto shrunk = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return c0 + shrink * (x - c0); };
+  std::vector<Pose3> truth, marker_truth;
+  auto build = [&]() {
+    Map map;
+    truth.clear();
+    marker_truth.clear();
+    for (int k = 0; k < n; ++k) {
+      Pose3 T_w_c = Pose3::Identity();
+      T_w_c.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // camera z along world +y, image down = -z
+      T_w_c.translation() = c0 + Eigen::Vector3d(0.2 * k, 0.0, 0.0);
+      truth.push_back(T_w_c.inverse());
+      T_w_c.translation() = shrunk(T_w_c.translation());
+      KeyFrame& kf = map.AddKeyFrame();
+      kf.T_c_w = T_w_c.inverse();
+      kf.stamp = 0.25 * k;
+    }
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> along(-1.5, 3.7), up(0.2, 2.4), relief(0.0, 0.5);
+    int weak_views = 0;
+    for (int i = 0; i < 400; ++i) {
+      const Eigen::Vector3d X(along(rng), 1.0 - relief(rng), up(rng));
+      MapPoint& mp = map.AddPoint(shrunk(X));
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d p = truth[static_cast<size_t>(k)] * X;
+        const Eigen::Vector2d uv = cam.Project(p);
+        if (p.z() < 0.1 || !cam.Inside(uv, 10.0) || (k == weak && (i % 8 != 0 || ++weak_views > 12))) continue;
+        KeyFrame& kf = map.keyframe(k);
+        kf.features.points.push_back(uv);
+        kf.features.octave.push_back(0);
+        kf.features.angle.push_back(0.0f);
+        kf.features.descriptors.push_back({});
+        kf.point_of.push_back(mp.id);
+        mp.observations[k] = static_cast<int>(kf.features.points.size()) - 1;
+      }
+    }
+    for (double x : {0.3, 1.9}) {
+      Pose3 T_w_m = Pose3::Identity();
+      T_w_m.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // on the wall y = 1, facing -y
+      T_w_m.translation() = Eigen::Vector3d(x, 1.0, 1.3);
+      marker_truth.push_back(T_w_m);
+      MapMarker& m = map.Marker(static_cast<int>(marker_truth.size()), 0.17);
+      m.valid = true;
+      m.T_w_m = T_w_m;
+      m.T_w_m.translation() = shrunk(T_w_m.translation());
+      const auto corners = MarkerCorners(0.17);
+      for (int k = 0; k < n; ++k) {
+        if (k == weak) continue;
+        MarkerObservation o;
+        o.id = m.id;
+        for (size_t c = 0; c < 4; ++c) {
+          const Eigen::Vector3d p = truth[static_cast<size_t>(k)] * (T_w_m * corners[c]);
+          o.corners_px[c] = o.corners_undistorted[c] = cam.Project(p);
+        }
+        o.side_px = 0.17 * cam.fx / 2.0;
+        map.keyframe(k).features.markers.push_back(o);
+        m.observations.push_back({k, static_cast<int>(map.keyframe(k).features.markers.size()) - 1});
+      }
+    }
+    return map;
+  };
+  Map map = build();
+  ASSERT_GE(map.keyframe(weak).point_of.size(), 10u);
+  ASSERT_LT(map.keyframe(weak).point_of.size(), 30u);  // under global_min_observations
+
+  auto scale = [&](const Map& m) { return (m.keyframe(n - 1).Centre() - c0).norm() / (0.2 * (n - 1)); };
+
+  // held fixed (the default), the weak keyframe pins the map where it had drifted
+  LocalBaOptions o;
+  const LocalBaStats held = GlobalBundleAdjustment(&map, cam, pyramid, o);
+  EXPECT_EQ(held.fixed_keyframes, 2);
+  EXPECT_EQ(held.carried_keyframes, 0);
+  RecordProperty("scale_held", std::to_string(scale(map)));
+  EXPECT_LT(scale(map), 0.96);
+  EXPECT_GT(CentreError(map.keyframe(n - 1).T_c_w, truth.back()), 0.08);
+
+  map = build();
+  o.carry_weak_keyframes = true;
+  const LocalBaStats stats = GlobalBundleAdjustment(&map, cam, pyramid, o);
+  EXPECT_EQ(stats.fixed_keyframes, 1);
+  EXPECT_EQ(stats.carried_keyframes, 1);
+  EXPECT_EQ(stats.local_keyframes, n - 2);
+  RecordProperty("scale_carried", std::to_string(scale(map)));
+  EXPECT_NEAR(scale(map), 1.0, 0.002);
+  for (int k = 0; k < n; ++k) {
+    if (k == weak) continue;
+    EXPECT_LT(CentreError(map.keyframe(k).T_c_w, truth[static_cast<size_t>(k)]), 0.005) << k;
+  }
+  // carried with its neighbours, half-way between their corrections: no longer 6 cm off
+  EXPECT_LT(CentreError(map.keyframe(weak).T_c_w, truth[weak]), 0.005);
+  for (size_t m = 0; m < marker_truth.size(); ++m) {
+    const Pose3& T = map.FindMarker(static_cast<int>(m) + 1)->T_w_m;
+    EXPECT_LT((T.translation() - marker_truth[m].translation()).norm(), 0.005) << m;
+  }
 }
 
 }  // namespace
