@@ -232,12 +232,14 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
       ++it;
     }
   }
+  // (a point seen twice, but once from a carried keyframe, has one view left)
+  auto in_adjustment = [&](const auto& o) { return local.count(o.first) || fixed.count(o.first); };
   for (int p = 0; p < map->num_points(); ++p) {
     const MapPoint& mp = map->point(p);
-    if (mp.bad) continue;
-    const auto in = std::count_if(mp.observations.begin(), mp.observations.end(),
-                                  [&](const auto& o) { return local.count(o.first) || fixed.count(o.first); });
-    if (options.carry_weak_keyframes ? in >= 2 : mp.observations.size() >= 2) points.insert(p);
+    if (mp.bad || mp.observations.size() < 2) continue;
+    if (carried.empty() || std::count_if(mp.observations.begin(), mp.observations.end(), in_adjustment) >= 2) {
+      points.insert(p);
+    }
   }
   std::set<int> centres;
   for (const auto& [id, m] : map->markers()) {
@@ -248,9 +250,12 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
     }
   }
   std::map<int, Pose3> before;
-  for (int k : local) before[k] = map->keyframe(k).T_c_w;
+  if (!carried.empty()) {
+    for (int k : local) before[k] = map->keyframe(k).T_c_w;
+  }
   LocalBaStats stats = AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
   stats.carried_keyframes = static_cast<int>(carried.size());
+  if (before.empty()) return stats;
   // A carried keyframe takes the correction (in the world: T_w_c after = C * T_w_c
   // before) of the adjusted keyframes either side of it in time, interpolated by its
   // stamp, so that a stretch of them bends and stretches with the map around it; past
@@ -258,7 +263,6 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
   auto correction = [&](int a) -> Pose3 { return map->keyframe(a).T_c_w.inverse() * before.at(a); };
   for (int k : carried) {
     const auto next = before.lower_bound(k);
-    if (before.empty()) break;
     Pose3 C;
     if (next == before.end()) {
       C = correction(std::prev(next)->first);

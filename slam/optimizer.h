@@ -121,7 +121,7 @@ double MarkerCornerWeight(const LocalBaOptions& options, double point_weight, in
 
 struct LocalBaStats {
   int local_keyframes = 0, fixed_keyframes = 0, points = 0, markers = 0;
-  int carried_keyframes = 0;  // global: left out, moved with their nearest adjusted keyframe
+  int carried_keyframes = 0;  // global: left out, moved with the adjusted keyframes around them
   int observations = 0, outliers_removed = 0;  // residual blocks of every kind; point ones removed
   int point_factors = 0, marker_factors = 0;   // reprojections
   int marker_centre_factors = 0;               // centres of markers not mapped yet
