@@ -77,6 +77,10 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
                "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
+  cmd->add_option("--marker-hold-points", a->options.slam.ba.marker_hold_min_points,
+                  "a local adjustment whose new keyframe holds fewer map points than this keeps the markers where they "
+                  "are (0: off; experimental)")
+      ->capture_default_str();
   cmd->add_flag("--carry-weak-keyframes", [a](int64_t) { a->options.slam.ba.carry_weak_keyframes = true; },
                "whole-map optimisations leave keyframes with few observations out and carry them along with their "
                "neighbours instead of holding them fixed (experimental)");

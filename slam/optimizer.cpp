@@ -132,7 +132,7 @@ bool CentreView(const MarkerObservation& m, const LocalBaOptions& o) {
 // those markers and their rooms.
 LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
                           const std::set<int>& markers, const std::set<int>& centres, const PinholeCamera& cam,
-                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global,
+                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global, bool hold_markers,
                           std::chrono::steady_clock::time_point t0);
 
 }  // namespace
@@ -193,7 +193,12 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     local.erase(local.begin());
   }
 
-  return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, false, t0);
+  // LocalBaOptions::marker_hold_min_points: the new keyframe's points
+  const KeyFrame& kf = map->keyframe(kf_id);
+  const auto good = [&](int p) { return p >= 0 && !map->point(p).bad; };
+  const bool hold = options.marker_hold_min_points > 0 &&
+                    std::count_if(kf.point_of.begin(), kf.point_of.end(), good) < options.marker_hold_min_points;
+  return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, false, hold, t0);
 }
 
 LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const ScalePyramid& pyramid,
@@ -253,7 +258,7 @@ LocalBaStats GlobalBundleAdjustment(Map* map, const PinholeCamera& cam, const Sc
   if (!carried.empty()) {
     for (int k : local) before[k] = map->keyframe(k).T_c_w;
   }
-  LocalBaStats stats = AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, t0);
+  LocalBaStats stats = AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, true, false, t0);
   stats.carried_keyframes = static_cast<int>(carried.size());
   if (before.empty()) return stats;
   // A carried keyframe takes the correction (in the world: T_w_c after = C * T_w_c
@@ -286,9 +291,10 @@ namespace {
 
 LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, const std::set<int>& points,
                           const std::set<int>& markers, const std::set<int>& centres, const PinholeCamera& cam,
-                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global,
+                          const ScalePyramid& pyramid, const LocalBaOptions& options, bool global, bool hold_markers,
                           std::chrono::steady_clock::time_point t0) {
   LocalBaStats stats;
+  stats.markers_held = hold_markers && !markers.empty();
   // Parameter storage: one array for poses and markers, one for points, so the
   // blocks' addresses (by which Ceres orders each elimination group) follow the ids
   // and two runs eliminate in the same order (bit-identical results).
@@ -415,6 +421,7 @@ LocalBaStats AdjustWindow(Map* map, std::set<int> local, std::set<int> fixed, co
     double* P = mk_params[m] = pose_storage[next_pose++].data();
     PoseToParams(map->FindMarker(m)->T_w_m, P);
     problem.AddParameterBlock(P, 7, &manifold);
+    if (hold_markers) problem.SetParameterBlockConstant(P);
     ordering->AddElementToGroup(P, 1);
     const MapMarker& mm = *map->FindMarker(m);
     for (const auto& o : mm.observations) {

@@ -60,6 +60,15 @@ struct LocalBaOptions {
   // three seeds at full length two semantic runs lost their way back (seq02 seed 2,
   // seq06 seed 1; README).
   bool carry_weak_keyframes = false;
+  // A local adjustment whose new keyframe holds fewer than this many map points (a
+  // blank wall tracked on its markers alone) keeps the markers where they are, and the
+  // keyframes are placed by them, as tracking on them placed the frames. Experimental,
+  // off by default (0). With the side fits and carried keyframes it keeps seq02's walk
+  // back past its dead end (full length, three seeds, baseline: 4.29 -> 0.61 m mean;
+  // seed 1's heading at 126 s 14 deg off the truth without it, 1.4 deg with); with
+  // cornerSubPix's corners it changes little and crosses two ci wall gates
+  // (marker_wall_small semantic: 3.2 deg, 11 cm). README.
+  int marker_hold_min_points = 0;
   double marker_sigma_px = 1.0;  // marker corner measurement sigma
   // UcoSLAM's markersOptWeight / minMarkersForMaxWeight: visible markers carry up to
   // this fraction of the total weight of a view (all of it with this many markers),
@@ -128,6 +137,7 @@ struct LocalBaStats {
   int walls = 0, wall_factors = 0, point_wall_factors = 0;
   int rooms = 0, room_factors = 0, structure_factors = 0;
   bool rejected = false;  // the solution threw a keyframe far off: not applied
+  bool markers_held = false;  // LocalBaOptions::marker_hold_min_points
   double seconds = 0.0;
 };
 

@@ -146,7 +146,8 @@ nlohmann::json BaJson(const LocalBaStats& b) {
           {"marker_centre_factors", b.marker_centre_factors},
           {"walls", b.walls}, {"wall_factors", b.wall_factors},
           {"point_wall_factors", b.point_wall_factors}, {"rooms", b.rooms}, {"room_factors", b.room_factors},
-          {"structure_factors", b.structure_factors}, {"rejected", b.rejected}, {"ms", b.seconds * 1e3}};
+          {"structure_factors", b.structure_factors}, {"rejected", b.rejected}, {"markers_held", b.markers_held},
+          {"ms", b.seconds * 1e3}};
 }
 
 void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System& system,

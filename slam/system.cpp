@@ -110,6 +110,10 @@ void SlamOptions::Check() const {
   if (!(pose_floor_accel >= 0.0)) {
     throw InputError("slam option pose_floor_accel must be >= 0 (0: off), got " + std::to_string(pose_floor_accel));
   }
+  if (ba.marker_hold_min_points < 0) {
+    throw InputError("slam option ba.marker_hold_min_points must be >= 0 (0: off), got " +
+                     std::to_string(ba.marker_hold_min_points));
+  }
   if (!(max_track_deviation_m > 0.0) || !(max_track_deviation_deg > 0.0)) {
     throw InputError("max_track_deviation_m and _deg must be > 0");
   }

@@ -1,7 +1,8 @@
 // Loop correction pieces on known truth: a drifted chain of keyframes pulled back by
 // a loop prior through the pose graph, the essential graph's edges, points and markers
 // carried rigidly with their keyframes, and the global adjustment taking a shrunk map
-// back to the markers' scale.
+// back to the markers' scale, and a local adjustment of a keyframe without points
+// keeping the markers where they are.
 #include <cmath>
 #include <random>
 
@@ -41,6 +42,17 @@ Walk SquareWalk(int n, double yaw_drift_deg, double scale_drift) {
     T_w_c_est = T_w_c_est * de;
   }
   return w;
+}
+
+// Keyframe k sees map point mp at pixel uv (finest level).
+void AddPointView(Map* map, int k, MapPoint* mp, const Eigen::Vector2d& uv) {
+  KeyFrame& kf = map->keyframe(k);
+  kf.features.points.push_back(uv);
+  kf.features.octave.push_back(0);
+  kf.features.angle.push_back(0.0f);
+  kf.features.descriptors.push_back({});
+  kf.point_of.push_back(mp->id);
+  mp->observations[k] = static_cast<int>(kf.features.points.size()) - 1;
 }
 
 double CentreError(const Pose3& a, const Pose3& b) {
@@ -164,13 +176,7 @@ TEST(GlobalAdjustment, MarkersTakeAShrunkMapToTheirScalePastAWeakKeyFrame) {
         const Eigen::Vector3d p = truth[static_cast<size_t>(k)] * X;
         const Eigen::Vector2d uv = cam.Project(p);
         if (p.z() < 0.1 || !cam.Inside(uv, 10.0) || (k == weak && (i % 8 != 0 || ++weak_views > 12))) continue;
-        KeyFrame& kf = map.keyframe(k);
-        kf.features.points.push_back(uv);
-        kf.features.octave.push_back(0);
-        kf.features.angle.push_back(0.0f);
-        kf.features.descriptors.push_back({});
-        kf.point_of.push_back(mp.id);
-        mp.observations[k] = static_cast<int>(kf.features.points.size()) - 1;
+        AddPointView(&map, k, &mp, uv);
       }
     }
     for (double x : {0.3, 1.9}) {
@@ -230,6 +236,108 @@ TEST(GlobalAdjustment, MarkersTakeAShrunkMapToTheirScalePastAWeakKeyFrame) {
   for (size_t m = 0; m < marker_truth.size(); ++m) {
     const Pose3& T = map.FindMarker(static_cast<int>(m) + 1)->T_w_m;
     EXPECT_LT((T.translation() - marker_truth[m].translation()).norm(), 0.005) << m;
+  }
+}
+
+
+// A marker 2 m off a wall of points, seen by six keyframes that see the points too (exact
+// views), then by a seventh, 0.8 m from it, that sees nothing else (a blank stretch
+// tracked on the marker alone), at its true pose. The map holds the marker 3 deg and
+// 2 cm off its truth. With LocalBaOptions::marker_hold_min_points, the local
+// adjustment of that keyframe keeps the marker where it is and places the
+// keyframe by it, as tracking on it would; off, the six keyframes' views pull the marker
+// back to its truth. A keyframe that holds points is adjusted as ever.
+TEST(LocalAdjustment, AKeyFrameWithoutPointsKeepsTheMarkersWhereTheyAre) {
+  const CameraCalibration calib;
+  const PinholeCamera cam(calib);
+  const ScalePyramid pyramid(8, 1.2);
+  const int n = 6, blank = n;
+  Pose3 marker_truth = Pose3::Identity();
+  marker_truth.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // on the wall y = 1, facing -y
+  marker_truth.translation() = Eigen::Vector3d(0.5, 1.0, 1.3);
+  Pose3 marker_mapped = marker_truth;
+  marker_mapped.linear() = ExpSO3(Eigen::Vector3d(0.0, 0.0, 3.0 * M_PI / 180.0)) * marker_truth.linear();
+  marker_mapped.translation() += Eigen::Vector3d(0.02, 0.0, 0.0);
+  auto camera = [](const Eigen::Vector3d& c) {
+    Pose3 T_w_c = Pose3::Identity();
+    T_w_c.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // camera z along world +y
+    T_w_c.translation() = c;
+    return T_w_c.inverse();
+  };
+  std::vector<Pose3> truth;
+  for (int k = 0; k < n; ++k) truth.push_back(camera(Eigen::Vector3d(0.2 * k, -1.0, 1.3)));
+  truth.push_back(camera(Eigen::Vector3d(0.5, 0.2, 1.3)));
+  const auto corners = MarkerCorners(0.17);
+  auto view = [&](int id, const Pose3& T_c_w) {
+    MarkerObservation o;
+    o.id = id;
+    for (size_t c = 0; c < 4; ++c) o.corners_px[c] = o.corners_undistorted[c] = cam.Project(T_c_w * (marker_truth * corners[c]));
+    o.side_px = 0.17 * cam.fx / (T_c_w * marker_truth.translation()).z();
+    return o;
+  };
+  auto build = [&](int blank_points) {
+    Map map;
+    for (int k = 0; k <= n; ++k) {
+      KeyFrame& kf = map.AddKeyFrame();
+      kf.T_c_w = truth[static_cast<size_t>(k)];
+      kf.stamp = 0.25 * k;
+    }
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> along(-1.0, 2.0), up(0.3, 2.3), relief(0.0, 0.4);
+    for (int i = 0; i < 600; ++i) {
+      const Eigen::Vector3d X(along(rng), 1.0 - relief(rng), up(rng));
+      MapPoint& mp = map.AddPoint(X);
+      for (int k = 0; k <= n; ++k) {
+        if (k == blank && i >= blank_points) continue;
+        const Eigen::Vector3d p = truth[static_cast<size_t>(k)] * X;
+        const Eigen::Vector2d uv = cam.Project(p);
+        if (p.z() < 0.1 || !cam.Inside(uv, 10.0)) continue;
+        AddPointView(&map, k, &mp, uv);
+      }
+    }
+    MapMarker& m = map.Marker(1, 0.17);
+    m.valid = true;
+    m.T_w_m = marker_mapped;
+    for (int k = 0; k <= n; ++k) {
+      map.keyframe(k).features.markers.push_back(view(1, truth[static_cast<size_t>(k)]));
+      m.observations.push_back({k, 0});
+    }
+    for (int k = 0; k <= n; ++k) map.UpdateCovisibility(k);
+    return map;
+  };
+  const auto marker_error_deg = [&](const Pose3& T) {
+    return RotationAngle(T.linear().transpose() * marker_truth.linear()) * 180.0 / M_PI;
+  };
+  LocalBaOptions o;
+  o.marker_hold_min_points = 20;
+  {
+    Map map = build(0);
+    ASSERT_TRUE(map.keyframe(blank).point_of.empty());
+    const LocalBaStats stats = LocalBundleAdjustment(&map, blank, cam, pyramid, o);
+    EXPECT_TRUE(stats.markers_held);
+    EXPECT_FALSE(stats.rejected);
+    EXPECT_LT((map.FindMarker(1)->T_w_m.matrix() - marker_mapped.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    // the blank keyframe sees the marker as it truly does, from where the map has it
+    const Pose3 T_c_m = map.keyframe(blank).T_c_w * marker_mapped;
+    const Pose3 T_c_m_true = truth[blank] * marker_truth;
+    EXPECT_LT((T_c_m.translation() - T_c_m_true.translation()).norm(), 1e-3);
+    EXPECT_LT(RotationAngle(T_c_m.linear().transpose() * T_c_m_true.linear()), 0.1 * M_PI / 180.0);
+  }
+  {
+    Map map = build(0);
+    o.marker_hold_min_points = 0;
+    const LocalBaStats stats = LocalBundleAdjustment(&map, blank, cam, pyramid, o);
+    EXPECT_FALSE(stats.markers_held);
+    RecordProperty("marker_error_refitted_deg", std::to_string(marker_error_deg(map.FindMarker(1)->T_w_m)));
+    EXPECT_LT(marker_error_deg(map.FindMarker(1)->T_w_m), 1.0);  // the six keyframes' views: back towards the truth
+  }
+  {
+    Map map = build(600);  // the seventh keyframe sees points as well: adjusted as ever
+    ASSERT_GE(map.keyframe(blank).point_of.size(), 20u);
+    o.marker_hold_min_points = 20;
+    const LocalBaStats stats = LocalBundleAdjustment(&map, blank, cam, pyramid, o);
+    EXPECT_FALSE(stats.markers_held);
+    EXPECT_LT(marker_error_deg(map.FindMarker(1)->T_w_m), 1.0);
   }
 }
 
