@@ -193,11 +193,9 @@ LocalBaStats LocalBundleAdjustment(Map* map, int kf_id, const PinholeCamera& cam
     local.erase(local.begin());
   }
 
-  // LocalBaOptions::marker_hold_min_points: the new keyframe's points
-  const KeyFrame& kf = map->keyframe(kf_id);
-  const auto good = [&](int p) { return p >= 0 && !map->point(p).bad; };
+  // LocalBaOptions::marker_hold_min_points: by the new keyframe's map points
   const bool hold = options.marker_hold_min_points > 0 &&
-                    std::count_if(kf.point_of.begin(), kf.point_of.end(), good) < options.marker_hold_min_points;
+                    map->keyframe(kf_id).TrackedPoints(*map, 1) < options.marker_hold_min_points;
   return AdjustWindow(map, local, fixed, points, markers, centres, cam, pyramid, options, false, hold, t0);
 }
 
