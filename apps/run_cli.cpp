@@ -81,6 +81,10 @@ void AddRunCommand(CLI::App& app) {
                   "a local adjustment whose new keyframe holds fewer map points than this keeps the markers where they "
                   "are (0: off; experimental)")
       ->capture_default_str();
+  cmd->add_option("--keyframe-marker-max-turn", a->options.slam.keyframe_marker_max_turn_deg,
+                  "a new keyframe leaves out the view of a mapped marker seen turned more than this against the map, "
+                  "degrees (0: off; experimental)")
+      ->capture_default_str();
   cmd->add_flag("--carry-weak-keyframes", [a](int64_t) { a->options.slam.ba.carry_weak_keyframes = true; },
                "whole-map optimisations leave keyframes with few observations out and carry them along with their "
                "neighbours instead of holding them fixed (experimental)");

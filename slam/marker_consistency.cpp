@@ -55,4 +55,11 @@ MarkerConsistency CheckMarkers(const Map& map, const PinholeCamera& cam, const s
   return out;
 }
 
+double MarkerTurnAgainstMap(const MarkerObservation& view, const Pose3& T_c_w, const Pose3& T_w_m) {
+  const Eigen::Matrix3d R_pred = (T_c_w * T_w_m).linear();
+  double turn = M_PI;
+  for (const Pose3& T : view.T_c_m) turn = std::min(turn, RotationAngle(T.linear() * R_pred.transpose()));
+  return turn;
+}
+
 }  // namespace mhslam::slam

@@ -48,4 +48,11 @@ struct MarkerConsistency {
 MarkerConsistency CheckMarkers(const Map& map, const PinholeCamera& cam, const std::vector<MarkerObservation>& detected,
                                const Pose3& T_c_w, const MarkerConsistencyOptions& options = {});
 
+// How far a view of a mapped marker is turned against the map under pose T_c_w: the
+// smaller rotation angle (radians) between either IPPE solution and the marker's mapped
+// orientation seen from T_c_w (T_c_w * T_w_m). A few degrees are the view's noise and
+// drift tracking takes up; tens of degrees say the map has turned since it mapped the
+// marker (SlamOptions::keyframe_marker_max_turn_deg).
+double MarkerTurnAgainstMap(const MarkerObservation& view, const Pose3& T_c_w, const Pose3& T_w_m);
+
 }  // namespace mhslam::slam

@@ -110,6 +110,10 @@ void SlamOptions::Check() const {
   if (!(pose_floor_accel >= 0.0)) {
     throw InputError("slam option pose_floor_accel must be >= 0 (0: off), got " + std::to_string(pose_floor_accel));
   }
+  if (!(keyframe_marker_max_turn_deg >= 0.0)) {
+    throw InputError("slam option keyframe_marker_max_turn_deg must be >= 0 (0: off), got " +
+                     std::to_string(keyframe_marker_max_turn_deg));
+  }
   if (ba.marker_hold_min_points < 0) {
     throw InputError("slam option ba.marker_hold_min_points must be >= 0 (0: off), got " +
                      std::to_string(ba.marker_hold_min_points));
@@ -1688,11 +1692,19 @@ struct System::Impl {
         loop_candidates.push_back(static_cast<int>(j));
         continue;
       }
+      if (TurnedAgainstMap(mm, kf.features.markers[j], T_c_w)) continue;
       ObserveMarker(kf.id, static_cast<int>(j));
     }
     last_kf = ref_kf = kf.id;
     last_kf_stamp = stamp;
     last_kf_index = index;
+  }
+
+  // SlamOptions::keyframe_marker_max_turn_deg: a mapped marker that both IPPE solutions
+  // of this view see turned more than that against the map at pose T_c_w.
+  bool TurnedAgainstMap(const MapMarker& mm, const MarkerObservation& m, const Pose3& T_c_w) const {
+    return opt.keyframe_marker_max_turn_deg > 0.0 && mm.valid &&
+           MarkerTurnAgainstMap(m, T_c_w, mm.T_w_m) > opt.keyframe_marker_max_turn_deg * M_PI / 180.0;
   }
 
   void ObserveMarker(int kf_id, int j) {

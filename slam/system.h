@@ -149,6 +149,11 @@ struct SlamOptions {
   // seeds 1-3) seq01 went 0.808 -> 0.607 m and seq06 1.022 -> 0.316 m (baseline 0.945
   // and 0.297 m; README).
   bool semantic_loops = true;
+  // A new keyframe does not take the view of a mapped marker that both of the view's IPPE
+  // solutions see turned more than this many degrees against the map (the map has
+  // drifted from the marker: its view would pull the local adjustment to the old map).
+  // 0: off (experimental).
+  double keyframe_marker_max_turn_deg = 0.0;
   // Marker loop closure (UcoSLAM's): a mapped marker that no keyframe has seen for
   // loop_min_keyframes keyframes, none of whose keyframes is covisible with the tracking
   // reference keyframe, is held out of tracking when it comes back into view (its pose

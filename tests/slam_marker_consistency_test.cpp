@@ -107,5 +107,25 @@ TEST_F(MarkerConsistencyTest, SmallOffEdgeOrObliqueMarkersAreNotExpected) {
   EXPECT_THAT(CheckMarkers(map, cam, {}, closer).missing, ElementsAre(1));
 }
 
+// A view's turn against the map: nil for the true pose (whichever IPPE solution holds
+// it), the map's turn when the map has turned under the camera, and the nearer of the
+// two solutions when only the flipped one is off.
+TEST_F(MarkerConsistencyTest, AViewIsTurnedAgainstAMapThatTurned) {
+  const Pose3 m1 = MarkerPose({0.1, 0.0, 2.0}, towards_camera);
+  const double deg = M_PI / 180.0;
+  EXPECT_NEAR(MarkerTurnAgainstMap(Detection(1, m1), T_c_w, m1), 0.0, 1e-9);
+  // The map turned 15 deg about the vertical under the camera: its marker too.
+  Pose3 turn = Pose3::Identity();
+  turn.linear() = Eigen::AngleAxisd(15.0 * deg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_NEAR(MarkerTurnAgainstMap(Detection(1, m1), T_c_w, turn * m1), 15.0 * deg, 1e-9);
+  // A view whose flipped solution is 30 deg off: the nearer one counts.
+  MarkerObservation ambiguous = Detection(1, m1);
+  ambiguous.T_c_m[1].linear() = Eigen::AngleAxisd(30.0 * deg, Eigen::Vector3d::UnitX()).toRotationMatrix() * m1.linear();
+  EXPECT_NEAR(MarkerTurnAgainstMap(ambiguous, T_c_w, m1), 0.0, 1e-9);
+  std::swap(ambiguous.T_c_m[0], ambiguous.T_c_m[1]);
+  EXPECT_NEAR(MarkerTurnAgainstMap(ambiguous, T_c_w, m1), 0.0, 1e-9);
+  EXPECT_NEAR(MarkerTurnAgainstMap(ambiguous, T_c_w, turn * m1), 15.0 * deg, 1e-9);
+}
+
 }  // namespace
 }  // namespace mhslam::slam
