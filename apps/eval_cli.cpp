@@ -1,6 +1,7 @@
 #include "apps/eval_cli.h"
 
 #include <future>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <mutex>
@@ -9,14 +10,19 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/calibration.h"
 #include "core/trajectory_io.h"
 #include "eval/gt_map.h"
+#include "eval/match_truth.h"
 #include "eval/pose_error.h"
 #include "eval/reference_walls.h"
 #include "eval/wall_metrics.h"
 #include "eval/report.h"
 #include "eval/run_metrics.h"
 #include "eval/tables.h"
+#include "synth/renderer.h"
+#include "synth/scene_io.h"
+#include "synth/sequence_writer.h"
 
 namespace mhslam::apps {
 namespace {
@@ -251,6 +257,61 @@ void AddEvalCommands(CLI::App& app) {
     for (const auto& p : found) {
       std::printf("%-10s %8.4f %8.4f %8.4f %9.4f %8zu %7.4f  [%.2f, %.2f] x [%.2f, %.2f]\n", eval::PlaneKindName(p.kind),
                   p.normal.x(), p.normal.y(), p.normal.z(), p.d, p.inliers, p.rms, p.s_min, p.s_max, p.z_min, p.z_max);
+    }
+  });
+
+  // --- eval matches ---
+  struct MatchesArgs {
+    std::string seq, out, scene, csv;
+    eval::MatchTruthOptions options;
+    bool quiet = false;
+  };
+  auto matches = std::make_shared<MatchesArgs>();
+  CLI::App* matches_cmd = eval_cmd->add_subcommand(
+      "matches", "tracked matches of a run made with --record-matches, checked against the rendered scene's truth");
+  matches_cmd->add_option("SEQ", matches->seq, "rendered sequence folder")->required();
+  matches_cmd->add_option("OUT", matches->out, "output folder of mhslam run --record-matches (its matches.txt)")->required();
+  matches_cmd->add_option("--scene", matches->scene, "the scene file (default: render.json's, checked against its hash)");
+  matches_cmd->add_option("--csv", matches->csv, "per-frame table (default OUT/match_truth.csv)");
+  matches_cmd->add_option("--right-px", matches->options.right_px,
+                          "a match is right within this many pixels of the truth at its pyramid level")
+      ->capture_default_str();
+  matches_cmd->add_option("--octave-scale", matches->options.octave_scale, "the pyramid's scale step")->capture_default_str();
+  matches_cmd->add_flag("--quiet,-q", matches->quiet, "no printed summary");
+  matches_cmd->callback([matches] {
+    const MatchesArgs& a = *matches;
+    const synth::Scene scene = a.scene.empty() ? synth::LoadRenderedScene(a.seq) : synth::LoadScene(a.scene);
+    const synth::SceneGeometry geometry = synth::BuildGeometry(scene);
+    const synth::Renderer renderer(scene, geometry);
+    const CameraCalibration calib = ReadCalibration(a.seq + "/camera.yaml");
+    const Trajectory truth = ReadTrajectory(a.seq + "/groundtruth.txt");
+    const eval::MatchTruth t = eval::CheckMatches(
+        a.out + "/matches.txt", truth, calib,
+        [&renderer](const Eigen::Vector3d& o, const Eigen::Vector3d& d) { return renderer.Cast(o, d, 100.0); }, a.options);
+    WriteFileAtomic(a.csv.empty() ? a.out + "/match_truth.csv" : a.csv, eval::MatchTruthCsv(t));
+    if (a.quiet) return;
+    std::printf("%zu frames, %ld matches (%ld cast): %.1f %% right (within %.1f px at their level of where the truth puts "
+                "the map point's first view)\n",
+                t.frames.size(), t.matches, t.cast, 100.0 * t.RightShare(), a.options.right_px);
+    std::printf("map point depth / true depth over those: median %.3f, 10-90 %% %.3f-%.3f\n", t.depth_ratio_median,
+                t.depth_ratio_p10, t.depth_ratio_p90);
+    // the frames where tracking went wrongest
+    const eval::FrameMatchTruth* worst_share = nullptr;
+    const eval::FrameMatchTruth* worst_ratio = nullptr;
+    for (const eval::FrameMatchTruth& f : t.frames) {
+      if (f.cast >= 10 && (!worst_share || f.RightShare() < worst_share->RightShare())) worst_share = &f;
+      if (f.right >= 10 && std::isfinite(f.depth_ratio) &&
+          (!worst_ratio || std::abs(std::log(f.depth_ratio)) > std::abs(std::log(worst_ratio->depth_ratio)))) {
+        worst_ratio = &f;
+      }
+    }
+    if (worst_share) {
+      std::printf("fewest right (of frames with 10 or more cast): %.1f %% of %d at %.3f s\n", 100.0 * worst_share->RightShare(),
+                  worst_share->cast, worst_share->stamp);
+    }
+    if (worst_ratio) {
+      std::printf("depth ratio farthest from 1 (of frames with 10 or more right): %.3f at %.3f s\n", worst_ratio->depth_ratio,
+                  worst_ratio->stamp);
     }
   });
 

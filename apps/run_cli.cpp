@@ -46,6 +46,8 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--no-global-ba", [a](int64_t) { a->options.slam.global_ba = false; },
                "no final optimisation of the whole map (trajectory.txt from the local adjustments)");
   cmd->add_option("--save-map", a->options.save_map, "write the final map to this file (binary, versioned)");
+  cmd->add_flag("--record-matches", a->options.record_matches,
+                "write matches.txt: each tracked frame's keypoint matches to map points, for `mhslam eval matches`");
   cmd->add_option("--load-map", a->options.load_map,
                   "start from a map saved with --save-map: localise in it (same camera) and extend it");
   cmd->add_flag("--loops", [a](int64_t) { a->options.slam.loop_closing = true; },

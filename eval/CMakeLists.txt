@@ -4,6 +4,7 @@ add_library(mhslam_eval
   associate.cpp
   gt_map.cpp
   map_view.cpp
+  match_truth.cpp
   pose_error.cpp
   reference_walls.cpp
   report.cpp

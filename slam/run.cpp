@@ -14,6 +14,9 @@
 #include <filesystem>
 #include <future>
 #include <iostream>
+#include <memory>
+
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -29,6 +32,58 @@ namespace mhslam::slam {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// matches.txt (RunOptions::record_matches), written as the run goes to a temporary name
+// and renamed when the run ends, however it ends.
+class MatchLog {
+ public:
+  explicit MatchLog(const std::string& path) : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())) {
+    file_ = std::fopen(tmp_.c_str(), "w");
+    if (!file_) throw InputError(tmp_, 0, "cannot write the match log");
+    std::fprintf(file_, "%s",
+                 "# mhslam tracked matches v1: per frame tracked on map points\n"
+                 "# F stamp tx ty tz qx qy qz qw   (T_w_c as tracked)\n"
+                 "# M u v octave point X Y Z first_stamp first_u first_v ftx fty ftz fqx fqy fqz fqw\n"
+                 "#   (undistorted keypoint, the map point and the keyframe that first saw it, with its pose)\n");
+  }
+  ~MatchLog() {
+    if (file_) std::fclose(file_);
+  }
+  MatchLog(const MatchLog&) = delete;
+  MatchLog& operator=(const MatchLog&) = delete;
+
+  void Add(double stamp, const Pose3& T_w_c, const std::vector<TrackedMatch>& matches) {
+    if (matches.empty()) return;
+    std::fprintf(file_, "F %.6f ", stamp);
+    PrintPose(T_w_c);
+    for (const TrackedMatch& m : matches) {
+      std::fprintf(file_, "M %.3f %.3f %d %d %.5f %.5f %.5f %.6f %.3f %.3f ", m.pixel.x(), m.pixel.y(), m.octave, m.point,
+                   m.point_w.x(), m.point_w.y(), m.point_w.z(), m.first_stamp, m.first_pixel.x(), m.first_pixel.y());
+      PrintPose(m.first_T_w_c);
+    }
+  }
+  // Renames the log onto its name (once).
+  void Close() {
+    if (!file_) return;
+    const bool ok = std::fclose(file_) == 0;
+    file_ = nullptr;
+    std::error_code ec;
+    if (ok) std::filesystem::rename(tmp_, path_, ec);
+    if (!ok || ec) {
+      std::filesystem::remove(tmp_, ec);
+      throw InputError(path_, 0, "cannot write the match log");
+    }
+  }
+
+ private:
+  void PrintPose(const Pose3& T) {
+    const Eigen::Quaterniond q(T.linear());
+    std::fprintf(file_, "%.5f %.5f %.5f %.7f %.7f %.7f %.7f\n", T.translation().x(), T.translation().y(),
+                 T.translation().z(), q.x(), q.y(), q.z(), q.w());
+  }
+  std::string path_, tmp_;
+  std::FILE* file_ = nullptr;
+};
 
 // A distinct colour per wall id (golden-angle hues).
 std::array<unsigned char, 3> WallColour(int wall) {
@@ -398,8 +453,13 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
     throw InputError(options.out_dir, 0, "cannot create the output folder" + (ec ? ": " + ec.message() : std::string()));
   }
 
+  slam_options.record_matches = slam_options.record_matches || options.record_matches;
   Frontend frontend(calib, slam_options.orb, slam_options.markers, options.use_markers);
   System system(calib, slam_options);
+  std::unique_ptr<MatchLog> match_log;
+  if (options.record_matches) {
+    match_log = std::make_unique<MatchLog>((std::filesystem::path(options.out_dir) / "matches.txt").string());
+  }
   if (!options.load_map.empty()) {
     Map saved = LoadMap(options.load_map, calib);
     try {
@@ -455,6 +515,7 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
       summary.loops_applied += l.applied ? 1 : 0;
     }
     WriteOutputs(options, *source, system, times, summary, complete);
+    if (match_log) match_log->Close();
     if (!options.save_map.empty()) SaveMap(system.map(), calib, options.save_map);
   };
 
@@ -486,7 +547,8 @@ RunSummary RunSlam(FrameSource* source, const RunOptions& options) {
         continue;
       }
       last_stamp = cur.input.stamp;
-      system.Track(index, cur.input.stamp, std::move(cur.features));
+      const FrameResult& tracked = system.Track(index, cur.input.stamp, std::move(cur.features));
+      if (match_log) match_log->Add(tracked.stamp, tracked.T_w_c, system.last_matches());
       times.push_back({cur.load_s, cur.times.orb_s, cur.times.markers_s});
       ++index;
       progress.Update(summary.frames);

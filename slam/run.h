@@ -30,6 +30,7 @@ struct RunOptions {
   bool quiet = false;
   std::string load_map;  // start from this saved map (slam/map_io.h), localise and extend it
   std::string save_map;  // write the final map here (also after an interrupted or failed run)
+  bool record_matches = false;  // write matches.txt: each tracked frame's map matches (eval/match_truth.h)
 };
 
 struct RunSummary {

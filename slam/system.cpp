@@ -152,6 +152,7 @@ struct System::Impl {
   ScalePyramid pyramid;
   Map map;
   std::vector<FrameResult> results;
+  std::vector<TrackedMatch> recorded_matches;  // SlamOptions::record_matches
   TrackState state = TrackState::kNotInitialised;
 
   Pose3 last_T_c_w = Pose3::Identity();
@@ -830,6 +831,20 @@ struct System::Impl {
       }
     }
     prev_frame = std::move(pf);
+  }
+
+  // SlamOptions::record_matches: the frame's matches with each map point's first view.
+  void RecordMatches(const FrameFeatures& f, const std::vector<int>& matches) {
+    recorded_matches.clear();
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (matches[i] < 0) continue;
+      const MapPoint& mp = map.point(matches[i]);
+      if (mp.observations.empty()) continue;
+      const auto& [kf_id, kp] = *mp.observations.begin();
+      const KeyFrame& kf = map.keyframe(kf_id);
+      recorded_matches.push_back({f.points[i], f.octave[i], matches[i], mp.position, kf.stamp,
+                              kf.features.points[static_cast<size_t>(kp)], kf.T_c_w.inverse()});
+    }
   }
 
   // T_c_w of a tracked frame through its reference keyframe's current pose.
@@ -2359,6 +2374,7 @@ const Map& System::map() const { return impl_->map; }
 const std::vector<FrameResult>& System::results() const { return impl_->results; }
 const SlamOptions& System::options() const { return impl_->opt; }
 const std::vector<LoopEvent>& System::loops() const { return impl_->loop_events; }
+const std::vector<TrackedMatch>& System::last_matches() const { return impl_->recorded_matches; }
 int System::resets() const { return impl_->resets; }
 int System::loaded_keyframes() const { return impl_->loaded_keyframes; }
 
@@ -2413,6 +2429,7 @@ Pose3 System::FramePose(const FrameResult& r) const {
 const FrameResult& System::Track(int index, double stamp, FrameFeatures features) {
   Impl& s = *impl_;
   const auto t0 = Clock::now();
+  s.recorded_matches.clear();
   FrameResult r;
   r.index = index;
   r.stamp = stamp;
@@ -2518,6 +2535,7 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       s.probation = Impl::Probation{s.results.size(), stamp, s.last_T_c_w, s.last_tracked_stamp, {}, {}};
     }
   }
+  if (s.opt.record_matches) s.RecordMatches(features, matches);
   if (continuous && r.markers_used > 0) s.aliased_places.clear();  // a marker tells the map's places apart again
   s.state = r.state = TrackState::kTracking;
   if (!continuous) s.lost_since_kf = true;

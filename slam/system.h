@@ -269,7 +269,24 @@ struct SlamOptions {
   double backtrack_max_s = 10.0;
   double backtrack_delay_s = 1.0;
   int backtrack_min_inliers = 50;  // point inliers a frame tracked backwards without a marker needs
+  // Keep each frame's keypoint matches to map points as tracking leaves them
+  // (System::last_matches; frames tracked forwards, not those tracked backwards later),
+  // for checking them against a rendered scene's truth (eval/match_truth.h). Off: no cost.
+  bool record_matches = false;
   void Check() const;  // throws InputError
+};
+
+// A keypoint of a frame tracked on the map, matched to a map point, with what is needed
+// to check the match against the scene (SlamOptions::record_matches): the keypoint, the
+// map point's estimate and the view it was first triangulated from.
+struct TrackedMatch {
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // undistorted
+  int octave = 0;
+  int point = -1;                                   // map point id
+  Eigen::Vector3d point_w = Eigen::Vector3d::Zero();  // its position when the frame was tracked
+  double first_stamp = 0.0;                         // its first keyframe (lowest id still observing it)
+  Eigen::Vector2d first_pixel = Eigen::Vector2d::Zero();  // undistorted, in that keyframe
+  Pose3 first_T_w_c = Pose3::Identity();            // that keyframe's pose when the frame was tracked
 };
 
 // One loop (of markers or keypoints): detected at a keyframe, then applied, found
@@ -335,6 +352,9 @@ class System {
   const std::vector<FrameResult>& results() const;
   const SlamOptions& options() const;
   const std::vector<LoopEvent>& loops() const;
+  // The map matches of the frame Track last tracked on map points (with
+  // SlamOptions::record_matches; empty otherwise, and for frames lost or tracked frame to frame).
+  const std::vector<TrackedMatch>& last_matches() const;
   int resets() const;  // times the map was dropped (lost while it was too small)
   // T_w_c of a tracked frame, re-expressed through its reference keyframe's current pose.
   Pose3 FramePose(const FrameResult& r) const;

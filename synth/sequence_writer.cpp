@@ -25,6 +25,7 @@
 #include "synth/lidar.h"
 #include "synth/motion.h"
 #include "synth/renderer.h"
+#include "synth/scene_io.h"
 #include "synth/source_fingerprint.h"
 
 namespace mhslam::synth {
@@ -191,6 +192,33 @@ std::string FormatGtMapYaml(const SceneGeometry& g) {
   return std::string(out.c_str()) + "\n";
 }
 
+std::string SceneTextHash(const std::string& scene_text) { return Hex(Fnv1a(scene_text)); }
+
+Scene LoadRenderedScene(const std::string& sequence_dir) {
+  const std::string json_path = (fs::path(sequence_dir) / "render.json").string();
+  if (!fs::exists(json_path)) throw InputError(json_path, 0, "not found: the folder is not a rendered sequence (mhslam render)");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ReadFile(json_path));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(json_path, 0, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.contains("scene_file") || !j["scene_file"].is_string() || !j.contains("scene_hash") || !j["scene_hash"].is_string()) {
+    throw InputError(json_path, 0, "expected the strings scene_file and scene_hash");
+  }
+  const std::string scene_file = j["scene_file"].get<std::string>();
+  if (!fs::exists(scene_file)) {
+    throw InputError(json_path, 0, "scene_file " + scene_file + " is not there any more (give the scene file instead)");
+  }
+  const std::string text = ReadFile(scene_file);
+  const std::string hash = SceneTextHash(text);
+  if (hash != j["scene_hash"].get<std::string>()) {
+    throw InputError(scene_file, 0, "changed since " + sequence_dir + " was rendered (hash " + hash + ", render.json: " +
+                                        j["scene_hash"].get<std::string>() + "); render it again or give the scene file");
+  }
+  return ParseScene(text, scene_file);
+}
+
 RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_text, const RenderSequenceOptions& o) {
   Scene scene = scene_in;
   if (o.spp) scene.render.spp = *o.spp;
@@ -316,7 +344,7 @@ RenderSummary RenderSequence(const Scene& scene_in, const std::string& scene_tex
   j["key"] = key;
   j["scene"] = scene.name;
   j["scene_file"] = scene.source;
-  j["scene_hash"] = Hex(Fnv1a(scene_text));
+  j["scene_hash"] = SceneTextHash(scene_text);
   j["renderer_version"] = kRendererVersion;
   j["renderer_build"] = RendererBuild();
   j["trace_isa"] = TraceIsa();

@@ -47,6 +47,14 @@ struct RenderSummary {
 // `scene_text` is the scene file's content (hashed into the reuse key).
 RenderSummary RenderSequence(const Scene& scene, const std::string& scene_text, const RenderSequenceOptions& options);
 
+// The hash of a scene file's text that render.json records (scene_hash).
+std::string SceneTextHash(const std::string& scene_text);
+
+// The scene a sequence folder was rendered from: render.json's scene_file, checked
+// against its scene_hash. InputError naming the file when render.json is missing or
+// malformed, or the scene file is gone or has changed since.
+Scene LoadRenderedScene(const std::string& sequence_dir);
+
 // Text of rooms.yaml and gt_map.yaml (exposed for tests).
 std::string FormatRoomsYaml(const Scene& scene, const SceneGeometry& geometry);
 std::string FormatGtMapYaml(const SceneGeometry& geometry);

@@ -45,6 +45,7 @@ mhslam_test(slam_rolling_shutter_test mhslam_slam mhslam_synth opencv_imgproc)
 mhslam_test(slam_place_recognition_test mhslam_testing_synth mhslam_slam mhslam_synth opencv_imgproc)
 mhslam_test(slam_map_io_test mhslam_testing_synth mhslam_slam mhslam_synth)
 add_dependencies(slam_map_io_test mhslam)
+mhslam_test(eval_match_truth_test mhslam_testing_synth mhslam_slam mhslam_synth mhslam_eval)
 mhslam_test(cli_test)
 add_dependencies(cli_test mhslam)
 # The SLAM run tests share one rendered sequence cached (TestCacheDir; rendered by
