@@ -289,6 +289,7 @@ void AddEvalCommands(CLI::App& app) {
         a.out + "/matches.txt", truth, calib,
         [&renderer](const Eigen::Vector3d& o, const Eigen::Vector3d& d) { return renderer.Cast(o, d, 100.0); }, a.options);
     WriteFileAtomic(a.csv.empty() ? a.out + "/match_truth.csv" : a.csv, eval::MatchTruthCsv(t));
+    WriteFileAtomic(a.out + "/match_truth_keyframes.csv", eval::KeyFrameBirthCsv(t));
     if (a.quiet) return;
     std::printf("%zu frames, %ld matches (%ld cast): %.1f %% right (within %.1f px at their level of where the truth puts "
                 "the map point's first view)\n",
@@ -313,6 +314,22 @@ void AddEvalCommands(CLI::App& app) {
       std::printf("depth ratio farthest from 1 (of frames with 10 or more right): %.3f at %.3f s\n", worst_ratio->depth_ratio,
                   worst_ratio->stamp);
     }
+    // keyframes that made their points off in depth by more than 30 % (of those with 10 or more)
+    int made = 0, off = 0;
+    const eval::KeyFrameBirth* first_off = nullptr;
+    for (const eval::KeyFrameBirth& k : t.keyframes) {
+      if (k.points < 10) continue;
+      ++made;
+      if (k.depth_ratio < 0.7 || k.depth_ratio > 1.0 / 0.7) {
+        ++off;
+        if (!first_off) first_off = &k;
+      }
+    }
+    std::printf("keyframes first to see 10 or more points matched right: %d; of them making their points off in depth "
+                "by over 30 %%: %d",
+                made, off);
+    if (first_off) std::printf(" (the first at %.3f s: %.3f)", first_off->stamp, first_off->depth_ratio);
+    std::printf("\n");
   });
 
   // --- eval reference-walls ---

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <set>
 #include <sstream>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -92,6 +95,9 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
   const Caster caster{poses, calibration, cast};
   MatchTruth out;
   std::vector<double> all_ratios, est, tru, ratio;
+  // the first right match of each point (by id and first view: ids restart after a reset)
+  std::set<std::pair<int, double>> born;
+  std::map<double, std::vector<double>> birth_ratios;  // first keyframe stamp -> ratios
   std::optional<FrameMatchTruth> frame;
   Pose3 T_w_c = Pose3::Identity();
   auto close_frame = [&]() {
@@ -170,12 +176,16 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       tru.push_back(pc.z());
       ratio.push_back(z_est / pc.z());
       all_ratios.push_back(z_est / pc.z());
+      if (born.insert({point, first_stamp}).second) birth_ratios[first_stamp].push_back(z_est / pc.z());
     } else {
       throw InputError(path, line_no, "expected a line starting with 'F' (frame), 'M' (match) or '#'");
     }
   }
   close_frame();
   if (!header_seen) throw InputError(path, 0, "empty: expected the header '# mhslam tracked matches v1'");
+  for (const auto& [stamp, ratios] : birth_ratios) {
+    out.keyframes.push_back({stamp, static_cast<int>(ratios.size()), Quantile(ratios, 0.5)});
+  }
   out.depth_ratio_median = Quantile(all_ratios, 0.5);
   out.depth_ratio_p10 = Quantile(all_ratios, 0.1);
   out.depth_ratio_p90 = Quantile(all_ratios, 0.9);
@@ -188,6 +198,16 @@ std::string MatchTruthCsv(const MatchTruth& truth) {
   for (const FrameMatchTruth& f : truth.frames) {
     std::snprintf(buf, sizeof buf, "%.6f,%d,%d,%d,%.4f,%.4f,%.4f,%.4f\n", f.stamp, f.matches, f.cast, f.right,
                   f.RightShare(), f.depth_est, f.depth_true, f.depth_ratio);
+    csv += buf;
+  }
+  return csv;
+}
+
+std::string KeyFrameBirthCsv(const MatchTruth& truth) {
+  std::string csv = "stamp,points,depth_ratio_median\n";
+  char buf[128];
+  for (const KeyFrameBirth& k : truth.keyframes) {
+    std::snprintf(buf, sizeof buf, "%.6f,%d,%.4f\n", k.stamp, k.points, k.depth_ratio);
     csv += buf;
   }
   return csv;

@@ -49,8 +49,18 @@ struct FrameMatchTruth {
   double RightShare() const { return cast ? static_cast<double>(right) / cast : 0.0; }
 };
 
+// The points a keyframe was the first to see, when tracking first matched them right:
+// how far off in depth the keyframe made them (a keyframe on a slid pose makes its points
+// at the wrong depth, and tracking carries on at that scale).
+struct KeyFrameBirth {
+  double stamp = 0.0;
+  int points = 0;
+  double depth_ratio = 0.0;  // median over its points of the depth ratio at that first match
+};
+
 struct MatchTruth {
   std::vector<FrameMatchTruth> frames;
+  std::vector<KeyFrameBirth> keyframes;  // by stamp
   long matches = 0, cast = 0, right = 0;
   // Over all right matches: the depth ratio's median and 10th / 90th percentiles.
   double depth_ratio_median = 0.0, depth_ratio_p10 = 0.0, depth_ratio_p90 = 0.0;
@@ -64,5 +74,7 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
 
 // One line a frame: stamp, matches, cast, right, right share, the three depth medians.
 std::string MatchTruthCsv(const MatchTruth& truth);
+// One line a keyframe: stamp, points, depth ratio.
+std::string KeyFrameBirthCsv(const MatchTruth& truth);
 
 }  // namespace mhslam::eval

@@ -90,6 +90,12 @@ TEST(MatchTruth, TellsRightMatchesFromWrongOnesAndMeasuresTheMapsScale) {
   EXPECT_NEAR(t.frames[0].depth_true, 4.0, 1e-9);
   EXPECT_NEAR(t.frames[0].depth_est, 2.0, 1e-4);
   EXPECT_THAT(MatchTruthCsv(t), HasSubstr("100.500000,20,20,15,0.7500,"));
+  // all first seen by the keyframe at 100 s, which made them at half their depth
+  ASSERT_EQ(t.keyframes.size(), 1u);
+  EXPECT_EQ(t.keyframes[0].stamp, 100.0);
+  EXPECT_EQ(t.keyframes[0].points, 15);
+  EXPECT_NEAR(t.keyframes[0].depth_ratio, 0.5, 1e-4);
+  EXPECT_THAT(KeyFrameBirthCsv(t), HasSubstr("100.000000,15,0.5000"));
 
   // the same frame at the truth's scale, all matched where they are
   WriteFileAtomic(path, Matches(calib, 20, 0, 1.0));
@@ -189,6 +195,7 @@ TEST(MatchTruth, TheSlamsMatchesOnARenderedSequenceAreRightAndAtTheTruthsScale) 
   EXPECT_GT(t.RightShare(), 0.9);
   // the markers give the map its metric scale
   EXPECT_NEAR(t.depth_ratio_median, 1.0, 0.1);
+  EXPECT_GE(t.keyframes.size(), 5u);
 
   // each match given its neighbour's first view: the wrong matches are told
   std::istringstream in(ReadFile(o.out_dir + "/matches.txt"));
