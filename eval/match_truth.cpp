@@ -98,6 +98,7 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
   // the first right match of each point (by id and first view: ids restart after a reset)
   std::set<std::pair<int, double>> born;
   std::map<double, std::vector<double>> birth_ratios;  // first keyframe stamp -> ratios
+  std::map<double, Pose3> birth_pose;                  // ... its pose at the first of them
   std::optional<FrameMatchTruth> frame;
   Pose3 T_w_c = Pose3::Identity();
   auto close_frame = [&]() {
@@ -154,7 +155,7 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       double first_stamp = 0.0;
       in >> px.x() >> px.y() >> octave >> point >> X_est.x() >> X_est.y() >> X_est.z() >> first_stamp >> first_px.x() >>
           first_px.y();
-      ReadPose(in);  // the first keyframe's estimated pose: not needed for the check
+      const Pose3 first_T_w_c = ReadPose(in);
       std::string rest;
       if (in.fail() || (in >> rest)) {
         throw InputError(path, line_no,
@@ -176,7 +177,10 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       tru.push_back(pc.z());
       ratio.push_back(z_est / pc.z());
       all_ratios.push_back(z_est / pc.z());
-      if (born.insert({point, first_stamp}).second) birth_ratios[first_stamp].push_back(z_est / pc.z());
+      if (born.insert({point, first_stamp}).second) {
+        birth_ratios[first_stamp].push_back(z_est / pc.z());
+        birth_pose.emplace(first_stamp, first_T_w_c);
+      }
     } else {
       throw InputError(path, line_no, "expected a line starting with 'F' (frame), 'M' (match) or '#'");
     }
@@ -184,7 +188,24 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
   close_frame();
   if (!header_seen) throw InputError(path, 0, "empty: expected the header '# mhslam tracked matches v1'");
   for (const auto& [stamp, ratios] : birth_ratios) {
-    out.keyframes.push_back({stamp, static_cast<int>(ratios.size()), Quantile(ratios, 0.5)});
+    KeyFrameBirth k;
+    k.stamp = stamp;
+    k.points = static_cast<int>(ratios.size());
+    k.depth_ratio = Quantile(ratios, 0.5);
+    const std::optional<Pose3> T_true = poses.At(stamp);
+    const std::optional<Pose3> T_prev = out.keyframes.empty() ? std::nullopt : poses.At(out.keyframes.back().stamp);
+    if (T_true && T_prev) {
+      const Pose3& A = birth_pose.at(out.keyframes.back().stamp);
+      const Pose3& B = birth_pose.at(stamp);
+      const Pose3& G = *T_prev;
+      const Eigen::Vector3d step_est = A.linear().transpose() * (B.translation() - A.translation());
+      const Eigen::Vector3d step_true = G.linear().transpose() * (T_true->translation() - G.translation());
+      k.step_est_m = step_est.norm();
+      k.step_true_m = step_true.norm();
+      const double c = step_est.dot(step_true) / std::max(1e-12, k.step_est_m * k.step_true_m);
+      k.step_direction_deg = std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / M_PI;
+    }
+    out.keyframes.push_back(k);
   }
   out.depth_ratio_median = Quantile(all_ratios, 0.5);
   out.depth_ratio_p10 = Quantile(all_ratios, 0.1);
@@ -204,10 +225,11 @@ std::string MatchTruthCsv(const MatchTruth& truth) {
 }
 
 std::string KeyFrameBirthCsv(const MatchTruth& truth) {
-  std::string csv = "stamp,points,depth_ratio_median\n";
-  char buf[128];
+  std::string csv = "stamp,points,depth_ratio_median,step_est_m,step_true_m,step_direction_deg\n";
+  char buf[160];
   for (const KeyFrameBirth& k : truth.keyframes) {
-    std::snprintf(buf, sizeof buf, "%.6f,%d,%.4f\n", k.stamp, k.points, k.depth_ratio);
+    std::snprintf(buf, sizeof buf, "%.6f,%d,%.4f,%.4f,%.4f,%.1f\n", k.stamp, k.points, k.depth_ratio, k.step_est_m,
+                  k.step_true_m, k.step_direction_deg);
     csv += buf;
   }
   return csv;

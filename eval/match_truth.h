@@ -52,10 +52,15 @@ struct FrameMatchTruth {
 // The points a keyframe was the first to see, when tracking first matched them right:
 // how far off in depth the keyframe made them (a keyframe on a slid pose makes its points
 // at the wrong depth, and tracking carries on at that scale).
+// With it, the keyframe's step from the keyframe before it in this list (its pose as
+// tracking had it at that first match, against the truth at the two stamps): a step too
+// short for the turn, or turned aside, is what makes the points' depths wrong.
 struct KeyFrameBirth {
   double stamp = 0.0;
   int points = 0;
   double depth_ratio = 0.0;  // median over its points of the depth ratio at that first match
+  double step_est_m = 0.0, step_true_m = 0.0;  // camera centre's step (0 for the first)
+  double step_direction_deg = 0.0;  // angle between the two steps in the earlier camera's frame
 };
 
 struct MatchTruth {

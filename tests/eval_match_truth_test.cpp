@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <sstream>
 #include <string>
+#include <tuple>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -102,6 +103,33 @@ TEST(MatchTruth, TellsRightMatchesFromWrongOnesAndMeasuresTheMapsScale) {
   const MatchTruth u = CheckMatches(path, Walk(), calib, CastOnWall);
   EXPECT_EQ(u.right, 20);
   EXPECT_NEAR(u.depth_ratio_median, 1.0, 1e-4);
+}
+
+TEST(MatchTruth, AKeyFramesStepIsComparedWithTheTruths) {
+  // two keyframes 0.2 s apart (0.1 m of walk along x); tracking had the second 0.05 m
+  // along y of the first
+  testing::TempDir tmp;
+  const CameraCalibration calib;
+  std::string text = "# mhslam tracked matches v1\nF 100.5" + PoseText(At(0.25)) + "\n";
+  const Eigen::Vector3d A(-0.5, 0.2, 4.0), B(0.4, -0.3, 4.0);
+  Pose3 second = Pose3::Identity();
+  second.translation() = Eigen::Vector3d(0.0, 0.05, 0.0);
+  for (const auto& [X, first_stamp, T_true, T_est] :
+       {std::make_tuple(A, 100.0, At(0.0), At(0.0)), std::make_tuple(B, 100.2, At(0.1), second)}) {
+    const Eigen::Vector2d px = Project(calib, At(0.25), X), first = Project(calib, T_true, X);
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "M %.4f %.4f 0 1 %.6f %.6f %.6f %.1f %.4f %.4f", px.x(), px.y(), X.x(), X.y(), X.z(),
+                  first_stamp, first.x(), first.y());
+    text += buf + PoseText(T_est) + "\n";
+  }
+  WriteFileAtomic(tmp.File("m.txt"), text);
+  const MatchTruth t = CheckMatches(tmp.File("m.txt"), Walk(), calib, CastOnWall);
+  ASSERT_EQ(t.keyframes.size(), 2u);
+  EXPECT_EQ(t.keyframes[0].step_true_m, 0.0);
+  EXPECT_NEAR(t.keyframes[1].step_est_m, 0.05, 1e-6);
+  EXPECT_NEAR(t.keyframes[1].step_true_m, 0.1, 1e-6);
+  EXPECT_NEAR(t.keyframes[1].step_direction_deg, 90.0, 1e-3);
+  EXPECT_THAT(KeyFrameBirthCsv(t), HasSubstr("100.200000,1,1.0000,0.0500,0.1000,90.0"));
 }
 
 TEST(MatchTruth, ARollingShutterRowIsCheckedAtItsOwnInstant) {
