@@ -1,5 +1,6 @@
 #include "apps/eval_cli.h"
 
+#include <algorithm>
 #include <future>
 #include <cmath>
 #include <cstdio>
@@ -287,7 +288,8 @@ void AddEvalCommands(CLI::App& app) {
     const Trajectory truth = ReadTrajectory(a.seq + "/groundtruth.txt");
     const eval::MatchTruth t = eval::CheckMatches(
         a.out + "/matches.txt", truth, calib,
-        [&renderer](const Eigen::Vector3d& o, const Eigen::Vector3d& d) { return renderer.Cast(o, d, 100.0); }, a.options);
+        [&renderer](const Eigen::Vector3d& o, const Eigen::Vector3d& d) { return renderer.Cast(o, d, 100.0); }, a.options,
+        [&scene, &geometry](const Eigen::Vector3d& p) { return synth::SurfaceAt(scene, geometry, p); });
     WriteFileAtomic(a.csv.empty() ? a.out + "/match_truth.csv" : a.csv, eval::MatchTruthCsv(t));
     WriteFileAtomic(a.out + "/match_truth_keyframes.csv", eval::KeyFrameBirthCsv(t));
     if (a.quiet) return;
@@ -296,6 +298,15 @@ void AddEvalCommands(CLI::App& app) {
                 t.frames.size(), t.matches, t.cast, 100.0 * t.RightShare(), a.options.right_px);
     std::printf("map point depth / true depth over those: median %.3f, 10-90 %% %.3f-%.3f\n", t.depth_ratio_median,
                 t.depth_ratio_p10, t.depth_ratio_p90);
+    // by surface, the most matched first
+    std::vector<std::pair<std::string, eval::SurfaceTally>> by(t.surfaces.begin(), t.surfaces.end());
+    std::sort(by.begin(), by.end(), [](const auto& x, const auto& y) { return x.second.cast > y.second.cast; });
+    std::printf("right by the surface the map point is on:");
+    for (const auto& [name, tally] : by) {
+      std::printf(" %s %.1f %% of %ld;", name.empty() ? "(other)" : name.c_str(),
+                  100.0 * static_cast<double>(tally.right) / static_cast<double>(std::max(1L, tally.cast)), tally.cast);
+    }
+    std::printf("\n");
     // the frames where tracking went wrongest
     const eval::FrameMatchTruth* worst_share = nullptr;
     const eval::FrameMatchTruth* worst_ratio = nullptr;

@@ -88,7 +88,7 @@ Pose3 ReadPose(std::istringstream& in) {
 }  // namespace
 
 MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const CameraCalibration& calibration,
-                        const SurfaceCast& cast, const MatchTruthOptions& options) {
+                        const SurfaceCast& cast, const MatchTruthOptions& options, const SurfaceLabel& label) {
   if (!truth.has_stamps() || truth.empty()) throw InputError(path, 0, "the truth trajectory has no stamped poses");
   const std::string text = ReadFile(path);
   const TruthPoses poses(truth);
@@ -170,7 +170,13 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       ++frame->cast;
       const Eigen::Vector2d proj(calibration.fx * pc.x() / pc.z() + calibration.cx,
                                  calibration.fy * pc.y() / pc.z() + calibration.cy);
-      if ((proj - px).norm() > options.right_px * std::pow(options.octave_scale, octave)) continue;
+      const bool right = (proj - px).norm() <= options.right_px * std::pow(options.octave_scale, octave);
+      if (label) {
+        SurfaceTally& tally = out.surfaces[label(*X)];
+        ++tally.cast;
+        tally.right += right ? 1 : 0;
+      }
+      if (!right) continue;
       ++frame->right;
       const double z_est = (T_w_c.inverse() * X_est).z();
       est.push_back(z_est);

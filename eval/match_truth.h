@@ -16,6 +16,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ namespace mhslam::eval {
 
 // Distance (metres) to the first surface along a ray in the truth's world frame, or none.
 using SurfaceCast = std::function<std::optional<double>(const Eigen::Vector3d& origin_w, const Eigen::Vector3d& direction_w)>;
+
+// A name for the surface a true point lies on ("ceiling", "wall brick", ...), or "".
+using SurfaceLabel = std::function<std::string(const Eigen::Vector3d& p_w)>;
 
 struct MatchTruthOptions {
   // A match is right within right_px x octave_scale^octave pixels (ORB-SLAM's inlier
@@ -63,9 +67,16 @@ struct KeyFrameBirth {
   double step_direction_deg = 0.0;  // angle between the two steps in the earlier camera's frame
 };
 
+struct SurfaceTally {
+  long cast = 0, right = 0;
+};
+
 struct MatchTruth {
   std::vector<FrameMatchTruth> frames;
   std::vector<KeyFrameBirth> keyframes;  // by stamp
+  // By the surface the map point's first view truly sees (with a SurfaceLabel): which
+  // textures give the wrong matches.
+  std::map<std::string, SurfaceTally> surfaces;
   long matches = 0, cast = 0, right = 0;
   // Over all right matches: the depth ratio's median and 10th / 90th percentiles.
   double depth_ratio_median = 0.0, depth_ratio_p10 = 0.0, depth_ratio_p90 = 0.0;
@@ -75,7 +86,8 @@ struct MatchTruth {
 // Reads matches.txt at `path` (InputError naming the file and line on a malformed one;
 // frames outside the truth's time span are an error too).
 MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const CameraCalibration& calibration,
-                        const SurfaceCast& cast, const MatchTruthOptions& options = {});
+                        const SurfaceCast& cast, const MatchTruthOptions& options = {},
+                        const SurfaceLabel& label = nullptr);
 
 // One line a frame: stamp, matches, cast, right, right share, the three depth medians.
 std::string MatchTruthCsv(const MatchTruth& truth);

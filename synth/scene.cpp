@@ -94,6 +94,28 @@ const WallGeometry* SceneGeometry::FindWall(const std::string& id) const {
   return nullptr;
 }
 
+std::string SurfaceAt(const Scene& scene, const SceneGeometry& geometry, const Eigen::Vector3d& p, double tolerance_m) {
+  for (const MarkerGeometry& m : geometry.markers) {
+    const Eigen::Vector3d q = m.T_w_m.inverse() * p;
+    if (std::abs(q.z()) < tolerance_m && std::abs(q.x()) < 0.75 * m.size && std::abs(q.y()) < 0.75 * m.size) return "marker";
+  }
+  if (p.z() < tolerance_m) return "floor";
+  for (const Space& sp : scene.spaces) {
+    const bool over = p.x() >= sp.min.x() && p.x() <= sp.max.x() && p.y() >= sp.min.y() && p.y() <= sp.max.y();
+    if (over && std::abs(p.z() - sp.height) < tolerance_m) return "ceiling";
+  }
+  for (const WallGeometry& w : geometry.walls) {
+    if (w.open || std::abs(w.normal.dot(p) + w.d) >= tolerance_m) continue;
+    const double along = w.axis.dot(p - w.origin), z = p.z();
+    for (const Eigen::Vector4d& r : w.SolidRects()) {
+      if (along >= r[0] - tolerance_m && along <= r[1] + tolerance_m && z >= r[2] - tolerance_m && z <= r[3] + tolerance_m) {
+        return "wall " + (w.material ? *w.material : std::string("?"));
+      }
+    }
+  }
+  return "";
+}
+
 std::vector<Eigen::Vector4d> WallGeometry::SolidRects() const {
   std::vector<Eigen::Vector4d> rects;
   if (open) return rects;

@@ -262,4 +262,10 @@ SceneGeometry BuildGeometry(const Scene& scene);
 // The ArUco corner positions in the marker frame (z = 0), ArUco order.
 std::array<Eigen::Vector3d, 4> MarkerCornersInMarker(double size);
 
+// What surface a world point lies on, within `tolerance_m`: "marker" (a marker's square
+// and about its margin: 1.5 x its size), "floor", "ceiling", "wall <material>" (the
+// wall's material name), or "" (none of them: a door's reveal, a point off the surfaces).
+std::string SurfaceAt(const Scene& scene, const SceneGeometry& geometry, const Eigen::Vector3d& p_w,
+                      double tolerance_m = 0.02);
+
 }  // namespace mhslam::synth

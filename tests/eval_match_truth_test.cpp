@@ -79,8 +79,15 @@ TEST(MatchTruth, TellsRightMatchesFromWrongOnesAndMeasuresTheMapsScale) {
   const CameraCalibration calib;
   const std::string path = tmp.File("matches.txt");
   WriteFileAtomic(path, Matches(calib, 15, 5, 0.5));
-  const MatchTruth t = CheckMatches(path, Walk(), calib, CastOnWall);
+  const MatchTruth t = CheckMatches(path, Walk(), calib, CastOnWall, {},
+                                    [](const Eigen::Vector3d& p) { return p.x() < 0.0 ? "left" : "right"; });
   ASSERT_EQ(t.frames.size(), 1u);
+  // the points at x < 0 (k < 10) are all matched right; 5 of the other 10 are 30 px off
+  ASSERT_EQ(t.surfaces.size(), 2u);
+  EXPECT_EQ(t.surfaces.at("left").cast, 10);
+  EXPECT_EQ(t.surfaces.at("left").right, 10);
+  EXPECT_EQ(t.surfaces.at("right").cast, 10);
+  EXPECT_EQ(t.surfaces.at("right").right, 5);
   EXPECT_EQ(t.matches, 20);
   EXPECT_EQ(t.cast, 20);
   EXPECT_EQ(t.right, 15);

@@ -102,6 +102,21 @@ TEST(Scenes, GeometryOfAValidScene) {
   EXPECT_EQ(g.rooms[0].markers.size(), 2u);
 }
 
+TEST(Scenes, SurfaceAtNamesFloorCeilingWallsAndMarkers) {
+  const Scene scene = ParseScene(kRoom, "room.yaml");
+  const SceneGeometry g = BuildGeometry(scene);
+  const double inner = 3.0 - kWallHalfThickness;  // the north wall's surface
+  EXPECT_EQ(SurfaceAt(scene, g, Eigen::Vector3d(1.0, 1.0, 0.0)), "floor");
+  EXPECT_EQ(SurfaceAt(scene, g, Eigen::Vector3d(1.0, 1.0, scene.spaces[0].height)), "ceiling");
+  EXPECT_EQ(SurfaceAt(scene, g, Eigen::Vector3d(1.0, inner, 1.0)), "wall plaster");
+  EXPECT_EQ(SurfaceAt(scene, g, g.markers[0].T_w_m.translation()), "marker");
+  // beside the marker, outside its margin
+  EXPECT_EQ(SurfaceAt(scene, g, g.markers[0].T_w_m * Eigen::Vector3d(0.2, 0.0, 0.0)), "wall plaster");
+  // in mid-air, and in the east wall's door
+  EXPECT_EQ(SurfaceAt(scene, g, Eigen::Vector3d(1.0, 1.0, 1.0)), "");
+  EXPECT_EQ(SurfaceAt(scene, g, Eigen::Vector3d(4.0 - kWallHalfThickness, 1.5, 1.0)), "");
+}
+
 TEST(Scenes, CorridorCentreFollowsTheMarkers) {
   const std::string text = Replace(kRoom, "  - {id: 1, name: room, kind: room, walls: [room/north, room/south, room/west, room/east]}",
                                    "  - {id: 1, name: c, kind: corridor, walls: [room/north, room/south]}");
