@@ -46,8 +46,11 @@ class MatchLog {
                  "# M u v octave point X Y Z first_stamp first_u first_v ftx fty ftz fqx fqy fqz fqw\n"
                  "#   (undistorted keypoint, the map point and the keyframe that first saw it, with its pose)\n");
   }
-  ~MatchLog() {
-    if (file_) std::fclose(file_);
+  ~MatchLog() {  // never closed: the run failed before its first frame
+    if (!file_) return;
+    std::fclose(file_);
+    std::error_code ec;
+    std::filesystem::remove(tmp_, ec);
   }
   MatchLog(const MatchLog&) = delete;
   MatchLog& operator=(const MatchLog&) = delete;
@@ -65,7 +68,7 @@ class MatchLog {
   // Renames the log onto its name (once).
   void Close() {
     if (!file_) return;
-    const bool ok = std::fclose(file_) == 0;
+    const bool ok = !std::ferror(file_) && std::fclose(file_) == 0;
     file_ = nullptr;
     std::error_code ec;
     if (ok) std::filesystem::rename(tmp_, path_, ec);
