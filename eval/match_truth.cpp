@@ -75,12 +75,15 @@ struct Caster {
   }
 };
 
-Pose3 ReadPose(std::istringstream& in) {
-  Eigen::Vector3d t;
-  double qx, qy, qz, qw;
+// tx ty tz qx qy qz qw; *unit is false when the quaternion is not one (|q| off 1 by 1e-3).
+Pose3 ReadPose(std::istringstream& in, bool* unit) {
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  double qx = 0.0, qy = 0.0, qz = 0.0, qw = 1.0;
   in >> t.x() >> t.y() >> t.z() >> qx >> qy >> qz >> qw;
+  const Eigen::Quaterniond q(qw, qx, qy, qz);
+  *unit = std::abs(q.norm() - 1.0) < 1e-3;
   Pose3 T = Pose3::Identity();
-  T.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
+  T.linear() = q.normalized().toRotationMatrix();
   T.translation() = t;
   return T;
 }
@@ -134,9 +137,11 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       close_frame();
       FrameMatchTruth f;
       in >> f.stamp;
-      T_w_c = ReadPose(in);
+      bool unit = false;
+      T_w_c = ReadPose(in, &unit);
       std::string rest;
       if (in.fail() || (in >> rest)) throw InputError(path, line_no, "expected 'F stamp tx ty tz qx qy qz qw'");
+      if (!unit) throw InputError(path, line_no, "expected a unit quaternion qx qy qz qw");
       if (!poses.At(f.stamp)) {
         char msg[160];
         std::snprintf(msg, sizeof msg, "frame stamp %.6f s is outside the truth's %.6f-%.6f s", f.stamp,
@@ -155,12 +160,15 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       double first_stamp = 0.0;
       in >> px.x() >> px.y() >> octave >> point >> X_est.x() >> X_est.y() >> X_est.z() >> first_stamp >> first_px.x() >>
           first_px.y();
-      const Pose3 first_T_w_c = ReadPose(in);
+      bool unit = false;
+      const Pose3 first_T_w_c = ReadPose(in, &unit);
       std::string rest;
       if (in.fail() || (in >> rest)) {
         throw InputError(path, line_no,
                          "expected 'M u v octave point X Y Z first_stamp first_u first_v ftx fty ftz fqx fqy fqz fqw'");
       }
+      if (!unit) throw InputError(path, line_no, "expected a unit quaternion fqx fqy fqz fqw");
+      if (octave < 0 || octave > 31) throw InputError(path, line_no, "expected a pyramid level (octave) in 0-31");
       ++frame->matches;
       const std::optional<Eigen::Vector3d> X = caster.Surface(first_stamp, first_px);
       const std::optional<Pose3> T_now = caster.RowPose(frame->stamp, px);
@@ -179,6 +187,7 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       if (!right) continue;
       ++frame->right;
       const double z_est = (T_w_c.inverse() * X_est).z();
+      if (!std::isfinite(z_est / pc.z())) continue;  // a point at an overflowing distance: no ratio
       est.push_back(z_est);
       tru.push_back(pc.z());
       ratio.push_back(z_est / pc.z());

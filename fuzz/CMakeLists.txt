@@ -6,7 +6,7 @@ add_library(mhslam_fuzz_targets STATIC fuzz_targets.cpp)
 target_link_libraries(mhslam_fuzz_targets PUBLIC mhslam_core mhslam_eval mhslam_slam mhslam_synth mhslam_suite
                       PRIVATE mhslam_warnings)
 if(MHSLAM_FUZZ)
-  foreach(entry Trajectory Calibration RoomDictionary Scene Profile MapFile MapPly Bag)
+  foreach(entry Trajectory Calibration RoomDictionary Scene Profile MapFile MapPly Bag Matches)
     string(REGEX REPLACE "([a-z])([A-Z])" "\\1_\\2" name "${entry}")
     string(TOLOWER "${name}" name)
     add_executable(fuzz_${name} fuzz_main.cpp)

@@ -10,6 +10,7 @@
 #include "core/file_util.h"
 #include "core/trajectory_io.h"
 #include "eval/map_view.h"
+#include "eval/match_truth.h"
 #include "slam/bag_source.h"
 #include "slam/map_io.h"
 #include "slam/room_dictionary.h"
@@ -111,11 +112,34 @@ void Bag(const uint8_t* data, size_t size) {
   });
 }
 
+void Matches(const uint8_t* data, size_t size) {
+  // a camera walking along x in front of a wall at z = 4 m, for 10 s
+  static const mhslam::Trajectory truth = [] {
+    mhslam::Trajectory t;
+    for (int i = 0; i <= 100; ++i) {
+      Pose3 T = Pose3::Identity();
+      T.translation() = Eigen::Vector3d(0.05 * i, 0.0, 0.0);
+      t.Append(100.0 + 0.1 * i, T);
+    }
+    return t;
+  }();
+  const std::string path = WriteScratch("matches.txt", data, size);
+  Expecting([&] {
+    eval::CheckMatches(
+        path, truth, D435(),
+        [](const Eigen::Vector3d& o, const Eigen::Vector3d& d) -> std::optional<double> {
+          if (!(d.z() > 1e-9)) return std::nullopt;
+          return (4.0 - o.z()) / d.z();
+        },
+        {}, [](const Eigen::Vector3d& p) { return p.x() < 0.0 ? std::string("left") : std::string("right"); });
+  });
+}
+
 const std::vector<NamedTarget>& Targets() {
   static const std::vector<NamedTarget> targets = {
       {"trajectory", Trajectory}, {"calibration", Calibration}, {"room_dictionary", RoomDictionary},
       {"scene", Scene},           {"profile", Profile},         {"map_file", MapFile},
-      {"map_ply", MapPly},        {"bag", Bag}};
+      {"map_ply", MapPly},        {"bag", Bag},           {"matches", Matches}};
   return targets;
 }
 

@@ -22,6 +22,7 @@ void Profile(const uint8_t* data, size_t size);         // scenes/profiles/*.yam
 void MapFile(const uint8_t* data, size_t size);         // --load-map files
 void MapPly(const uint8_t* data, size_t size);          // map.ply of a run (mhslam view)
 void Bag(const uint8_t* data, size_t size);             // ROS1 bags (opening and reading)
+void Matches(const uint8_t* data, size_t size);         // matches.txt of a run (mhslam eval matches)
 
 struct NamedTarget {
   const char* name;

@@ -196,6 +196,10 @@ TEST(MatchTruth, BadInputNamesTheFileLineAndWhatWasExpected) {
   ExpectError(h + "M 1 2 0 3 0 0 4 100 1 2 0 0 0 0 0 0 1\n", ":2: a match line 'M ...' before any frame line");
   ExpectError(h + "F 100.5 0 0 0 0 0 0 1\nM 1 2 0 3 0 0 4 100 1 2 0 0 0 0 0 0\n", ":3: expected 'M u v octave");
   ExpectError(h + "X\n", ":2: expected a line starting with 'F'");
+  ExpectError(h + "F 100.5 0 0 0 0 0 0 0\n", ":2: expected a unit quaternion");
+  ExpectError(h + "F 100.5 0 0 0 0 0 0 1\nM 1 2 0 3 0 0 4 100 1 2 0 0 0 0 0 0 2\n", ":3: expected a unit quaternion");
+  ExpectError(h + "F 100.5 0 0 0 0 0 0 1\nM 1 2 -1 3 0 0 4 100 1 2 0 0 0 0 0 0 1\n", ":3: expected a pyramid level");
+  ExpectError(h + "F nan 0 0 0 0 0 0 1\n", ":2: expected 'F stamp");
 }
 
 TEST(MatchTruth, TheSlamsMatchesOnARenderedSequenceAreRightAndAtTheTruthsScale) {
