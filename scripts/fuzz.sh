@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 repo=$(pwd)
 seconds=${1:-60}
 [ $# -gt 0 ] && shift
-all=(trajectory calibration room_dictionary scene profile map_file map_ply bag)
+all=(trajectory calibration room_dictionary scene profile map_file map_ply bag matches)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 jobs=$(nproc 2>/dev/null || echo 2)
@@ -52,6 +52,7 @@ extra() {  # the seed folders of a target (the repository's and the shared data'
     room_dictionary) echo "$seeds/room_dictionary ${testdata}/rooms" ;;
     scene) echo "scenes" ;;
     profile) echo "scenes/profiles" ;;
+    matches) echo "tests/fuzz_regressions/matches" ;;  # the target's truth is its own (a wall, a walk)
     bag) echo "$seeds/bag ${testdata}/bags" ;;
     *) echo "$seeds/$1" ;;
   esac
