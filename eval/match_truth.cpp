@@ -100,10 +100,13 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
   std::vector<double> all_ratios, est, tru, ratio;
   // the first right match of each point (by id and first view: ids restart after a reset)
   std::set<std::pair<int, double>> born;
-  std::map<double, std::vector<double>> birth_ratios;  // first keyframe stamp -> ratios
-  std::map<double, Pose3> birth_pose;                  // ... its pose at the first of them
+  struct Birth {
+    Pose3 T_w_c;                 // the keyframe's pose at the first of its points' right matches
+    std::vector<double> ratios;  // their depth ratios
+  };
+  std::map<double, Birth> births;  // by the keyframe's stamp
   std::optional<FrameMatchTruth> frame;
-  Pose3 T_w_c = Pose3::Identity();
+  Pose3 T_c_w = Pose3::Identity();  // the frame's, as tracked
   auto close_frame = [&]() {
     if (!frame) return;
     frame->depth_est = Quantile(est, 0.5);
@@ -138,7 +141,7 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       FrameMatchTruth f;
       in >> f.stamp;
       bool unit = false;
-      T_w_c = ReadPose(in, &unit);
+      T_c_w = ReadPose(in, &unit).inverse();
       std::string rest;
       if (in.fail() || (in >> rest)) throw InputError(path, line_no, "expected 'F stamp tx ty tz qx qy qz qw'");
       if (!unit) throw InputError(path, line_no, "expected a unit quaternion qx qy qz qw");
@@ -186,15 +189,16 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
       }
       if (!right) continue;
       ++frame->right;
-      const double z_est = (T_w_c.inverse() * X_est).z();
-      if (!std::isfinite(z_est / pc.z())) continue;  // a point at an overflowing distance: no ratio
+      const double z_est = (T_c_w * X_est).z();
+      const double r = z_est / pc.z();
+      if (!std::isfinite(r)) continue;  // a point at an overflowing distance: no ratio
       est.push_back(z_est);
       tru.push_back(pc.z());
-      ratio.push_back(z_est / pc.z());
-      all_ratios.push_back(z_est / pc.z());
+      ratio.push_back(r);
+      all_ratios.push_back(r);
       if (born.insert({point, first_stamp}).second) {
-        birth_ratios[first_stamp].push_back(z_est / pc.z());
-        birth_pose.emplace(first_stamp, first_T_w_c);
+        Birth& b = births.try_emplace(first_stamp, Birth{first_T_w_c, {}}).first->second;
+        b.ratios.push_back(r);
       }
     } else {
       throw InputError(path, line_no, "expected a line starting with 'F' (frame), 'M' (match) or '#'");
@@ -202,16 +206,16 @@ MatchTruth CheckMatches(const std::string& path, const Trajectory& truth, const 
   }
   close_frame();
   if (!header_seen) throw InputError(path, 0, "empty: expected the header '# mhslam tracked matches v1'");
-  for (const auto& [stamp, ratios] : birth_ratios) {
+  for (const auto& [stamp, birth] : births) {
     KeyFrameBirth k;
     k.stamp = stamp;
-    k.points = static_cast<int>(ratios.size());
-    k.depth_ratio = Quantile(ratios, 0.5);
+    k.points = static_cast<int>(birth.ratios.size());
+    k.depth_ratio = Quantile(birth.ratios, 0.5);
     const std::optional<Pose3> T_true = poses.At(stamp);
     const std::optional<Pose3> T_prev = out.keyframes.empty() ? std::nullopt : poses.At(out.keyframes.back().stamp);
     if (T_true && T_prev) {
-      const Pose3& A = birth_pose.at(out.keyframes.back().stamp);
-      const Pose3& B = birth_pose.at(stamp);
+      const Pose3& A = births.at(out.keyframes.back().stamp).T_w_c;
+      const Pose3& B = birth.T_w_c;
       const Pose3& G = *T_prev;
       const Eigen::Vector3d step_est = A.linear().transpose() * (B.translation() - A.translation());
       const Eigen::Vector3d step_true = G.linear().transpose() * (T_true->translation() - G.translation());

@@ -834,8 +834,7 @@ struct System::Impl {
   }
 
   // SlamOptions::record_matches: the frame's matches with each map point's first view.
-  void RecordMatches(const FrameFeatures& f, const std::vector<int>& matches) {
-    recorded_matches.clear();
+  void RecordMatches(const FrameFeatures& f, const std::vector<int>& matches) {  // Track cleared them
     for (size_t i = 0; i < matches.size(); ++i) {
       if (matches[i] < 0) continue;
       const MapPoint& mp = map.point(matches[i]);
