@@ -79,6 +79,8 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--rolling-shutter", [a](int64_t) { a->options.slam.rolling_shutter = true; },
                "compensate the rolling shutter (camera.yaml's rolling_shutter_line_s) at the turn rate");
+  cmd->add_flag("--rolling-shutter-flow", [a](int64_t) { a->options.slam.rolling_shutter_flow = true; },
+                "compensate the rolling shutter by each keypoint's image motion from the previous frame (experimental)");
   cmd->add_option("--marker-hold-points", a->options.slam.ba.marker_hold_min_points,
                   "a local adjustment whose new keyframe holds fewer map points than this keeps the markers where they "
                   "are (0: off; experimental)")

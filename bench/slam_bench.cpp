@@ -62,6 +62,32 @@ void BM_CompensateRollingShutter(benchmark::State& state) {
 }
 BENCHMARK(BM_CompensateRollingShutter)->Arg(2000)->Unit(benchmark::kMicrosecond);
 
+// --rolling-shutter-flow's arithmetic for a frame: the motion field fitted to the flows
+// of 300 tracked keypoints (three Huber rounds), then 2000 keypoints moved by it.
+void BM_CompensateByImageMotion(benchmark::State& state) {
+  const PinholeCamera cam(kCalib);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> x(0.0, kCalib.image_width - 1.0), y(0.0, kCalib.image_height - 1.0);
+  std::normal_distribution<double> noise(0.0, 20.0);  // pixels a second: 0.7 px a frame at 30 frames/s
+  MotionField truth;
+  truth << 0.02, 0.70, 0.01, 0.05, 0.0, 0.2;
+  std::vector<Eigen::Vector2d> px, flow, all;
+  for (int i = 0; i < 300; ++i) {
+    px.emplace_back(x(rng), y(rng));
+    flow.push_back(MotionFieldFlow(cam, truth, px.back()) + Eigen::Vector2d(noise(rng), noise(rng)));
+  }
+  for (int i = 0; i < state.range(0); ++i) all.emplace_back(x(rng), y(rng));
+  const double line_s = 0.02 / (kCalib.image_height - 1);
+  for (auto _ : state) {
+    MotionField field;
+    if (!FitMotionField(cam, px, flow, 60.0, &field)) state.SkipWithError("no field");
+    std::vector<Eigen::Vector2d> out(all.size());
+    for (size_t i = 0; i < all.size(); ++i) out[i] = CompensateByFlow(cam, line_s, all[i], MotionFieldFlow(cam, field, all[i]));
+    benchmark::DoNotOptimize(out.data());
+  }
+}
+BENCHMARK(BM_CompensateByImageMotion)->Arg(2000)->Unit(benchmark::kMicrosecond);
+
 // A corridor-like map: keyframes 0.15 m apart looking along z at points 2-8 m away.
 struct SyntheticMap {
   Map map;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <Eigen/Cholesky>
+
 #include "slam/se3.h"
 
 namespace mhslam::slam {
@@ -46,6 +48,62 @@ void CompensateRollingShutter(const PinholeCamera& cam, double line_s, const Eig
     for (Pose3& T : m.T_c_m) T = R * T;
     for (Eigen::Vector2d& c : m.corners_undistorted) c = CompensateRollingShutter(cam, line_s, w, c);
   }
+}
+
+}  // namespace mhslam::slam
+
+namespace mhslam::slam {
+
+namespace {
+
+// The field's two rows at normalised (x, y).
+Eigen::Matrix<double, 2, 6> MotionFieldRows(double x, double y) {
+  Eigen::Matrix<double, 2, 6> A;
+  A << x * y, -(1.0 + x * x), y, -1.0, 0.0, x,  //
+      1.0 + y * y, -x * y, -x, 0.0, -1.0, y;
+  return A;
+}
+
+}  // namespace
+
+bool FitMotionField(const PinholeCamera& cam, const std::vector<Eigen::Vector2d>& px,
+                    const std::vector<Eigen::Vector2d>& flow_px_s, double huber_px_s, MotionField* field) {
+  if (px.size() != flow_px_s.size() || px.size() < 8) return false;
+  MotionField a = MotionField::Zero();
+  std::vector<double> w(px.size(), 1.0);
+  for (int round = 0; round < 3; ++round) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    MotionField g = MotionField::Zero();
+    for (size_t i = 0; i < px.size(); ++i) {
+      // rows scaled to pixels: the residuals (and the Huber threshold) are in pixels a second
+      Eigen::Matrix<double, 2, 6> A = MotionFieldRows((px[i].x() - cam.cx) / cam.fx, (px[i].y() - cam.cy) / cam.fy);
+      A.row(0) *= cam.fx;
+      A.row(1) *= cam.fy;
+      H.noalias() += w[i] * A.transpose() * A;
+      g.noalias() += w[i] * A.transpose() * flow_px_s[i];
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(H);
+    if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-10)) return false;
+    a = ldlt.solve(g);
+    if (!a.allFinite()) return false;
+    for (size_t i = 0; i < px.size(); ++i) {
+      const double e = (MotionFieldFlow(cam, a, px[i]) - flow_px_s[i]).norm();
+      w[i] = e > huber_px_s ? huber_px_s / e : 1.0;
+    }
+  }
+  *field = a;
+  return true;
+}
+
+Eigen::Vector2d MotionFieldFlow(const PinholeCamera& cam, const MotionField& field, const Eigen::Vector2d& px) {
+  const Eigen::Vector2d n = MotionFieldRows((px.x() - cam.cx) / cam.fx, (px.y() - cam.cy) / cam.fy) * field;
+  return {cam.fx * n.x(), cam.fy * n.y()};
+}
+
+Eigen::Vector2d CompensateByFlow(const PinholeCamera& cam, double line_s, const Eigen::Vector2d& px,
+                                 const Eigen::Vector2d& flow_px_s) {
+  const double dt = (px.y() - 0.5 * (cam.height - 1)) * line_s;
+  return px - dt * flow_px_s;
 }
 
 }  // namespace mhslam::slam

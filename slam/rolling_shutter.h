@@ -19,6 +19,8 @@
 
 #include <Eigen/Core>
 
+#include <vector>
+
 #include "slam/frame.h"
 
 namespace mhslam::slam {
@@ -51,5 +53,37 @@ Eigen::Vector2d CompensateRollingShutter(const PinholeCamera& cam, double line_s
 // by the correction at the marker's centre row) of a frame.
 void CompensateRollingShutter(const PinholeCamera& cam, double line_s, const Eigen::Vector3d& w,
                               FrameFeatures* features);
+
+}  // namespace mhslam::slam
+
+namespace mhslam::slam {
+
+// Rolling-shutter compensation from the image motion itself (SlamOptions::
+// rolling_shutter_flow), after a frame is tracked: a keypoint read out dt(v) after the
+// stamp moved by its image velocity times dt(v) meanwhile, so
+//   x(stamp) = x(v) - dt(v) * xdot,
+// with xdot the keypoint's own displacement from the previous frame over the frame
+// interval (each row is read a frame interval after the same row of the previous
+// frame). It needs no angular rate from the motion model, whose one-step rate is mostly
+// the tracked rotation's own error at 30 frames/s, and it carries the translation
+// within the readout at each point's own depth. Keypoints with no partner in the
+// previous frame take the flow of the instantaneous motion field (Longuet-Higgins and
+// Prazdny) fitted to those that have one: a rotation rate and one translation over a
+// common depth, six parameters, in normalised coordinates (x, y):
+//   xdot = wx x y - wy (1 + x^2) + wz y - tx + tz x
+//   ydot = wx (1 + y^2) - wy x y - wz x - ty + tz y
+using MotionField = Eigen::Matrix<double, 6, 1>;  // (wx, wy, wz, tx, ty, tz), per second
+
+// Least squares over point flows (pixels and pixels a second, undistorted), Huber-
+// reweighted at huber_px_s; false with fewer than 8 flows or a degenerate fit.
+bool FitMotionField(const PinholeCamera& cam, const std::vector<Eigen::Vector2d>& px,
+                    const std::vector<Eigen::Vector2d>& flow_px_s, double huber_px_s, MotionField* field);
+
+// The field's image velocity at a pixel, pixels a second.
+Eigen::Vector2d MotionFieldFlow(const PinholeCamera& cam, const MotionField& field, const Eigen::Vector2d& px);
+
+// A pixel read out at its own row, moved to the centre row's instant by its image velocity.
+Eigen::Vector2d CompensateByFlow(const PinholeCamera& cam, double line_s, const Eigen::Vector2d& px,
+                                 const Eigen::Vector2d& flow_px_s);
 
 }  // namespace mhslam::slam

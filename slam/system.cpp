@@ -688,9 +688,18 @@ struct System::Impl {
     FrameFeatures features;
     Pose3 T_c_w;
     std::vector<std::optional<Eigen::Vector3d>> X_w;
+    std::vector<int> point_of;  // the map point each keypoint was tracked on, or -1
+    // SlamOptions::rolling_shutter_flow: the stamp, and the keypoints and marker corners
+    // as read out (before the compensation)
+    double stamp = 0.0;
+    std::vector<Eigen::Vector2d> raw_points;
+    std::vector<std::pair<int, std::array<Eigen::Vector2d, 4>>> raw_corners;
   };
   std::optional<PreviousFrame> prev_frame;
   double frame_to_frame_since = -1.0;  // stamp of the first frame of the current run, or < 0
+  // The previous frame's keypoint each keypoint of a frame tracked frame to frame was
+  // matched to (an inlier), or -1: its partner for SlamOptions::rolling_shutter_flow.
+  std::vector<int> frame_to_frame_partner;
   // SlamOptions::coast: the frame kept at the motion model's prediction, its pose and stamp
   struct Coasted {
     Pose3 T_c_w;
@@ -794,10 +803,12 @@ struct System::Impl {
     OptimizePose(cam, &obs, &T, po);
     int inliers = 0;
     X_of->assign(f.size(), std::nullopt);
+    frame_to_frame_partner.assign(f.size(), -1);
     for (size_t k = 0; k < obs.size(); ++k) {
       if (obs[k].outlier) continue;
       ++inliers;
       (*X_of)[static_cast<size_t>(kp_of[k])] = obs[k].X_w;
+      frame_to_frame_partner[static_cast<size_t>(kp_of[k])] = prev_of[static_cast<size_t>(kp_of[k])];
     }
     const Pose3 d = T * pred.inverse();
     if (inliers < opt.frame_to_frame_min_inliers || d.translation().norm() > opt.max_track_deviation_m ||
@@ -812,6 +823,105 @@ struct System::Impl {
     return true;
   }
 
+  using RawCorners = std::vector<std::pair<int, std::array<Eigen::Vector2d, 4>>>;
+  static RawCorners CornersOf(const FrameFeatures& f) {
+    RawCorners c;
+    for (const auto& m : f.markers) c.emplace_back(m.id, m.corners_undistorted);
+    return c;
+  }
+
+  // SlamOptions::rolling_shutter_flow: the tracked frame's keypoints and marker corners
+  // moved to the stamp's instant by their image velocity from the previous frame
+  // (rolling_shutter.h), and the pose refined again on them (kept if it keeps most of
+  // the inliers). `raw` and `raw_corners` are the frame's as read out.
+  void CompensateByImageMotion(int index, double stamp, const std::vector<Eigen::Vector2d>& raw,
+                               const RawCorners& raw_corners, FrameFeatures* f, std::vector<int>* matches, Pose3* T,
+                               FrameResult* r) {
+    if (!calib.rolling_shutter_line_s || !prev_frame || prev_frame->index != index - 1 ||
+        prev_frame->raw_points.empty()) {
+      return;
+    }
+    const PreviousFrame& pf = *prev_frame;
+    const double dt = stamp - pf.stamp, line_s = *calib.rolling_shutter_line_s;
+    if (!(dt > 0.0) || !(line_s > 0.0)) return;
+    std::unordered_map<int, int> prev_of_point;
+    for (size_t j = 0; j < pf.point_of.size(); ++j) {
+      if (pf.point_of[j] >= 0) prev_of_point[pf.point_of[j]] = static_cast<int>(j);
+    }
+    // partners through the map points both frames were tracked on, or frame to frame
+    std::vector<int> partner(f->size(), -1);
+    std::vector<Eigen::Vector2d> px, flow;
+    for (size_t i = 0; i < f->size(); ++i) {
+      if (r->frame_to_frame) {
+        if (i < frame_to_frame_partner.size()) partner[i] = frame_to_frame_partner[i];
+      } else if (const int p = i < matches->size() ? (*matches)[i] : -1; p >= 0) {
+        const auto it = prev_of_point.find(p);
+        if (it != prev_of_point.end()) partner[i] = it->second;
+      }
+      if (partner[i] < 0) continue;
+      px.push_back(raw[i]);
+      flow.push_back((raw[i] - pf.raw_points[static_cast<size_t>(partner[i])]) / dt);
+    }
+    std::vector<const std::array<Eigen::Vector2d, 4>*> prev_corners(raw_corners.size(), nullptr);
+    for (size_t m = 0; m < raw_corners.size(); ++m) {
+      for (const auto& [id, c] : pf.raw_corners) {
+        if (id == raw_corners[m].first) prev_corners[m] = &c;
+      }
+      if (!prev_corners[m]) continue;
+      for (size_t c = 0; c < 4; ++c) {
+        px.push_back(raw_corners[m].second[c]);
+        flow.push_back((raw_corners[m].second[c] - (*prev_corners[m])[c]) / dt);
+      }
+    }
+    MotionField field;
+    if (!FitMotionField(cam, px, flow, 2.0 / dt, &field)) return;
+    // partners of the other keypoints, near where the field says they were
+    const FeatureGrid prev_grid(pf.raw_points, calib.image_width, calib.image_height);
+    std::vector<int> cand;
+    for (size_t i = 0; i < f->size(); ++i) {
+      if (partner[i] >= 0) continue;
+      const Eigen::Vector2d field_flow = MotionFieldFlow(cam, field, raw[i]);
+      const Eigen::Vector2d pred = raw[i] - dt * field_flow;
+      const int oct = f->octave[i];
+      prev_grid.Query(pf.raw_points, pred.x(), pred.y(), 4.0 * pyramid.scale[static_cast<size_t>(oct)], &cand);
+      BestTwo b;
+      for (int j : cand) {
+        if (std::abs(pf.features.octave[static_cast<size_t>(j)] - oct) > 1) continue;
+        b.Add(HammingDistance(f->descriptors[i], pf.features.descriptors[static_cast<size_t>(j)]), j);
+      }
+      if (b.Passes(50, 0.8)) partner[i] = b.index;
+    }
+    for (size_t i = 0; i < f->size(); ++i) {
+      const Eigen::Vector2d v = partner[i] >= 0 ? Eigen::Vector2d((raw[i] - pf.raw_points[static_cast<size_t>(partner[i])]) / dt)
+                                                : MotionFieldFlow(cam, field, raw[i]);
+      f->points[i] = CompensateByFlow(cam, line_s, raw[i], v);
+    }
+    const Eigen::Vector3d w = -field.head<3>();  // rotating camera coordinates (rolling_shutter.h)
+    for (size_t m = 0; m < f->markers.size() && m < raw_corners.size(); ++m) {
+      MarkerObservation& mo = f->markers[m];
+      double row = 0.0;
+      for (size_t c = 0; c < 4; ++c) {
+        const Eigen::Vector2d& x = raw_corners[m].second[c];
+        const Eigen::Vector2d v = prev_corners[m] ? Eigen::Vector2d((x - (*prev_corners[m])[c]) / dt)
+                                                  : MotionFieldFlow(cam, field, x);
+        mo.corners_undistorted[c] = CompensateByFlow(cam, line_s, x, v);
+        row += 0.25 * x.y();
+      }
+      Pose3 R = Pose3::Identity();
+      R.linear() = RollingShutterRotation(cam, line_s, w, row);
+      for (Pose3& Tm : mo.T_c_m) Tm = R * Tm;
+    }
+    if (r->frame_to_frame) return;
+    std::vector<int> m2 = *matches;
+    Pose3 T2 = *T;
+    int markers_used = 0;
+    const int inliers = Refine(*f, &m2, &T2, &markers_used);
+    if (inliers < 0.8 * r->inliers || markers_used < r->markers_used) return;
+    *matches = std::move(m2);
+    *T = Orthonormalised(T2);
+    r->inliers = inliers;
+  }
+
   // After a tracked frame: what frame-to-frame tracking of the next one starts from.
   void KeepPreviousFrame(int index, const FrameFeatures& f, const Pose3& T_c_w, const std::vector<int>& matches,
                          const std::vector<std::optional<Eigen::Vector3d>>& frame_to_frame_X, int keyframe) {
@@ -821,11 +931,13 @@ struct System::Impl {
     pf.features = f;
     pf.T_c_w = T_c_w;
     pf.X_w.assign(f.size(), std::nullopt);
+    pf.point_of.assign(f.size(), -1);
     for (size_t i = 0; i < f.size(); ++i) {
       int p = i < matches.size() ? matches[i] : -1;
       if (keyframe >= 0 && p < 0) p = map.keyframe(keyframe).point_of[i];  // triangulated by the mapping
       if (p >= 0 && !map.point(p).bad) {
         pf.X_w[i] = map.point(p).position;
+        pf.point_of[i] = p;
       } else if (i < frame_to_frame_X.size()) {
         pf.X_w[i] = frame_to_frame_X[i];
       }
@@ -2458,6 +2570,12 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
     CompensateRollingShutter(s.cam, *s.calib.rolling_shutter_line_s,
                              TurnRate(s.previous_angular_rate, s.angular_rate), &features);
   }
+  std::vector<Eigen::Vector2d> raw_points;
+  Impl::RawCorners raw_corners;
+  if (s.opt.rolling_shutter_flow && s.calib.rolling_shutter_line_s) {
+    raw_points = features.points;
+    raw_corners = Impl::CornersOf(features);
+  }
   const FeatureGrid grid(features.points, s.calib.image_width, s.calib.image_height);
   Pose3 T;
   std::vector<int> matches;
@@ -2534,6 +2652,9 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
       s.probation = Impl::Probation{s.results.size(), stamp, s.last_T_c_w, s.last_tracked_stamp, {}, {}};
     }
   }
+  if (!raw_points.empty() && continuous) {
+    s.CompensateByImageMotion(index, stamp, raw_points, raw_corners, &features, &matches, &T, &r);
+  }
   if (s.opt.record_matches) s.RecordMatches(features, matches);
   if (continuous && r.markers_used > 0) s.aliased_places.clear();  // a marker tells the map's places apart again
   s.state = r.state = TrackState::kTracking;
@@ -2572,6 +2693,11 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   r.reference_keyframe = s.ref_kf;
   r.T_c_ref = s.last_T_c_w * s.map.keyframe(s.ref_kf).T_c_w.inverse();
   s.KeepPreviousFrame(index, features, s.last_T_c_w, matches, frame_to_frame_X, r.keyframe ? s.last_kf : -1);
+  if (!raw_points.empty() && s.prev_frame && s.prev_frame->index == index) {
+    s.prev_frame->stamp = stamp;
+    s.prev_frame->raw_points = std::move(raw_points);
+    s.prev_frame->raw_corners = std::move(raw_corners);
+  }
   s.results.push_back(r);
   if (!continuous || after_coast) {
     s.Resumed(s.results.size() - 1, stamp);  // after coasting: the coasted frame tracked backwards

@@ -258,6 +258,16 @@ struct SlamOptions {
   // each: all six runs, two of them by over a metre): the rate of one frame step is
   // mostly its rotation error where the true rate is small (README).
   bool rolling_shutter = false;
+  // Rolling-shutter compensation from the image motion (rolling_shutter.h
+  // CompensateByFlow): after a frame is tracked, each keypoint and marker corner moved to
+  // the stamp's instant by its own displacement from the previous frame (its partner
+  // through the map point both were matched to, else found by descriptor near where the
+  // fitted motion field puts it, else the field's flow), then the pose refined again.
+  // Needs no rate from the motion model. Experimental, off by default: room_small in its
+  // own form (30 frames/s, three seeds) 0.18-0.29 -> 0.07-0.09 m, but at full length
+  // (six scenes, three seeds) +16 % summed (baseline), the fragile places (a door, a dead
+  // end, a marker against the points) moved the other way (README).
+  bool rolling_shutter_flow = false;
   // Tracking backwards: when tracking starts or resumes (initialisation, relocalisation),
   // the frames not tracked just before it (at most backtrack_max_s of them) are tracked
   // again in reverse order, from the resumed pose against the map, once the map has

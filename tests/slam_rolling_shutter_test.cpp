@@ -2,6 +2,8 @@
 // in front of a wall of markers, rendered with a row-timed readout; the compensated
 // marker corners must be where the centre row's instant (the frame's stamp) sees them.
 #include <algorithm>
+#include <functional>
+#include <random>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -119,6 +121,72 @@ trajectory:
   // ... and gone, to the corner detection's accuracy: 0.36 px at the rate of the frame
   // before (turns accelerate), 0.29 px at the instantaneous one
   EXPECT_LT(Median(compensated), 0.5);
+}
+
+
+// Where a row-timed camera sees a world point: the row v whose instant's pose projects
+// the point onto row v (a fixed point: the row moves by a pixel or two a frame).
+Eigen::Vector2d ReadOut(const PinholeCamera& cam, double line_s, const std::function<Pose3(double)>& T_c_w, double t,
+                        const Eigen::Vector3d& X) {
+  Eigen::Vector2d px = cam.Project(T_c_w(t) * X);
+  for (int it = 0; it < 8; ++it) px = cam.Project(T_c_w(t + (px.y() - 0.5 * (cam.height - 1)) * line_s) * X);
+  return px;
+}
+
+// The image-motion compensation against exact geometry: the scenes' rig (a camera 0.3 m
+// ahead of the turning axis, walking 0.6 m/s and turning 40 deg/s) in front of points
+// 1-6 m away, read out over 20 ms. A keypoint with a partner in the previous frame is
+// moved by its own flow, which carries the translation at its own depth; one without
+// takes the fitted field's.
+TEST(RollingShutter, ImageMotionPutsKeypointsWhereTheStampsInstantSeesThem) {
+  CameraCalibration k;
+  const PinholeCamera cam(k);
+  const double line_s = 0.02 / (k.image_height - 1), dt = 1.0 / 30.0, t = 1.0;
+  const double yaw_rate = 40.0 * M_PI / 180.0;
+  const std::function<Pose3(double)> T_c_w = [&](double s) {
+    Pose3 T_w_c = Pose3::Identity();
+    T_w_c.linear() = ExpSO3(Eigen::Vector3d(0.0, yaw_rate * s, 0.0));
+    const Eigen::Vector3d pivot(0.0, 0.0, 0.6 * s);
+    T_w_c.translation() = pivot + T_w_c.linear() * Eigen::Vector3d(0.0, 0.0, 0.3);
+    return Pose3(T_w_c.inverse());
+  };
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(20.0, k.image_width - 20.0), v(20.0, k.image_height - 20.0), z(1.0, 6.0);
+  std::vector<Eigen::Vector2d> px, flow, px_free;
+  std::vector<double> raw_err, own_err, field_err;
+  std::vector<Eigen::Vector2d> free_truth;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d X = T_c_w(t).inverse() * (cam.Bearing({u(rng), v(rng)}) * z(rng));
+    const Eigen::Vector2d now = ReadOut(cam, line_s, T_c_w, t, X), before = ReadOut(cam, line_s, T_c_w, t - dt, X);
+    const Eigen::Vector2d at_stamp = cam.Project(T_c_w(t) * X);
+    raw_err.push_back((now - at_stamp).norm());
+    if (i % 3 == 0) {  // no partner: the field's flow
+      px_free.push_back(now);
+      free_truth.push_back(at_stamp);
+      continue;
+    }
+    px.push_back(now);
+    flow.push_back((now - before) / dt);
+    own_err.push_back((CompensateByFlow(cam, line_s, now, flow.back()) - at_stamp).norm());
+  }
+  MotionField field;
+  ASSERT_TRUE(FitMotionField(cam, px, flow, 60.0, &field));
+  // the fitted rotation is the camera's (camera y is the turning axis; rotating
+  // coordinates the other way)
+  EXPECT_NEAR(field[1], yaw_rate, 0.1 * yaw_rate);
+  for (size_t i = 0; i < px_free.size(); ++i) {
+    field_err.push_back((CompensateByFlow(cam, line_s, px_free[i], MotionFieldFlow(cam, field, px_free[i])) - free_truth[i]).norm());
+  }
+  std::printf("%zu keypoints: median %.3f px from the stamp's view as read out, %.3f px by their own flow, "
+              "%.3f px by the field's\n",
+              raw_err.size(), Median(raw_err), Median(own_err), Median(field_err));
+  EXPECT_GT(Median(raw_err), 1.5);  // up to 4 px at the top and bottom rows
+  EXPECT_LT(Median(own_err), 0.1);
+  EXPECT_LT(Median(field_err), 0.3);
+  // too few flows, or all in one spot: no field
+  EXPECT_FALSE(FitMotionField(cam, {px.begin(), px.begin() + 5}, {flow.begin(), flow.begin() + 5}, 60.0, &field));
+  EXPECT_FALSE(FitMotionField(cam, std::vector<Eigen::Vector2d>(20, px[0]), std::vector<Eigen::Vector2d>(20, flow[0]),
+                              60.0, &field));
 }
 
 }  // namespace
