@@ -107,6 +107,10 @@ void SlamOptions::Check() const {
   if (!(new_point_min_depth_ratio >= 0.0 && new_point_min_depth_ratio < 1.0)) {
     throw InputError("new_point_min_depth_ratio must be in [0, 1)");
   }
+  if (rolling_shutter && rolling_shutter_flow) {
+    throw InputError("slam options rolling_shutter and rolling_shutter_flow are two ways to the same compensation: "
+                     "choose one");
+  }
   if (!(pose_floor_accel >= 0.0)) {
     throw InputError("slam option pose_floor_accel must be >= 0 (0: off), got " + std::to_string(pose_floor_accel));
   }
@@ -920,6 +924,7 @@ struct System::Impl {
     *matches = std::move(m2);
     *T = Orthonormalised(T2);
     r->inliers = inliers;
+    r->markers_used = markers_used;
   }
 
   // After a tracked frame: what frame-to-frame tracking of the next one starts from.

@@ -506,6 +506,9 @@ TEST(OptimizePose, AnInformationFloorLeavesAWellSeenPoseAlone) {
   SlamOptions bad;
   bad.pose_floor_accel = -1.0;  // 0 is off
   EXPECT_THROW(bad.Check(), mhslam::InputError);
+  SlamOptions both;
+  both.rolling_shutter = both.rolling_shutter_flow = true;  // two compensations of the same shear
+  EXPECT_THROW(both.Check(), mhslam::InputError);
 }
 
 // The whole run on the rendered marker wall (frontal and oblique markers at 1-2 m).
