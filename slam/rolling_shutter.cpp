@@ -21,10 +21,11 @@ Eigen::Vector3d TurnRate(const Eigen::Vector3d& previous, const Eigen::Vector3d&
   return w;
 }
 
+double RowTime(const PinholeCamera& cam, double line_s, double row) { return (row - 0.5 * (cam.height - 1)) * line_s; }
+
 Eigen::Matrix3d RollingShutterRotation(const PinholeCamera& cam, double line_s, const Eigen::Vector3d& w,
                                        double row) {
-  const double dt = (row - 0.5 * (cam.height - 1)) * line_s;
-  return ExpSO3(-dt * w);
+  return ExpSO3(-RowTime(cam, line_s, row) * w);
 }
 
 Eigen::Vector2d CompensateRollingShutter(const PinholeCamera& cam, double line_s, const Eigen::Vector3d& w,
@@ -102,8 +103,7 @@ Eigen::Vector2d MotionFieldFlow(const PinholeCamera& cam, const MotionField& fie
 
 Eigen::Vector2d CompensateByFlow(const PinholeCamera& cam, double line_s, const Eigen::Vector2d& px,
                                  const Eigen::Vector2d& flow_px_s) {
-  const double dt = (px.y() - 0.5 * (cam.height - 1)) * line_s;
-  return px - dt * flow_px_s;
+  return px - RowTime(cam, line_s, px.y()) * flow_px_s;
 }
 
 }  // namespace mhslam::slam

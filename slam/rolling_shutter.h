@@ -40,6 +40,9 @@ Eigen::Vector3d CameraAngularRate(const Eigen::Matrix3d& R_vel, double dt);
 // 30 frames/s a step's rate error doubles: there the compensation made runs worse.
 Eigen::Vector3d TurnRate(const Eigen::Vector3d& previous, const Eigen::Vector3d& last);
 
+// The time of image row `row` from the frame's stamp (the centre row's instant).
+double RowTime(const PinholeCamera& cam, double line_s, double row);
+
 // The rotation that takes an observation at image row `row` to the frame's centre-row
 // instant.
 Eigen::Matrix3d RollingShutterRotation(const PinholeCamera& cam, double line_s, const Eigen::Vector3d& w,
