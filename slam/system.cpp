@@ -687,6 +687,7 @@ struct System::Impl {
   // The last tracked frame, for frame-to-frame tracking: its keypoints and the world
   // points they were tracked on (map points, or the depth guesses of frame-to-frame
   // tracking), if any.
+  using RawCorners = std::vector<std::pair<int, std::array<Eigen::Vector2d, 4>>>;  // marker id, corners
   struct PreviousFrame {
     int index = -1;
     FrameFeatures features;
@@ -697,7 +698,7 @@ struct System::Impl {
     // as read out (before the compensation)
     double stamp = 0.0;
     std::vector<Eigen::Vector2d> raw_points;
-    std::vector<std::pair<int, std::array<Eigen::Vector2d, 4>>> raw_corners;
+    RawCorners raw_corners;
   };
   std::optional<PreviousFrame> prev_frame;
   double frame_to_frame_since = -1.0;  // stamp of the first frame of the current run, or < 0
@@ -827,7 +828,6 @@ struct System::Impl {
     return true;
   }
 
-  using RawCorners = std::vector<std::pair<int, std::array<Eigen::Vector2d, 4>>>;
   static RawCorners CornersOf(const FrameFeatures& f) {
     RawCorners c;
     for (const auto& m : f.markers) c.emplace_back(m.id, m.corners_undistorted);
@@ -855,6 +855,9 @@ struct System::Impl {
     // partners through the map points both frames were tracked on, or frame to frame
     std::vector<int> partner(f->size(), -1);
     std::vector<Eigen::Vector2d> px, flow;
+    const auto partner_flow = [&](size_t i) -> Eigen::Vector2d {
+      return (raw[i] - pf.raw_points[static_cast<size_t>(partner[i])]) / dt;
+    };
     for (size_t i = 0; i < f->size(); ++i) {
       if (r->frame_to_frame) {
         if (i < frame_to_frame_partner.size()) partner[i] = frame_to_frame_partner[i];
@@ -864,7 +867,7 @@ struct System::Impl {
       }
       if (partner[i] < 0) continue;
       px.push_back(raw[i]);
-      flow.push_back((raw[i] - pf.raw_points[static_cast<size_t>(partner[i])]) / dt);
+      flow.push_back(partner_flow(i));
     }
     std::vector<const std::array<Eigen::Vector2d, 4>*> prev_corners(raw_corners.size(), nullptr);
     for (size_t m = 0; m < raw_corners.size(); ++m) {
@@ -896,8 +899,7 @@ struct System::Impl {
       if (b.Passes(50, 0.8)) partner[i] = b.index;
     }
     for (size_t i = 0; i < f->size(); ++i) {
-      const Eigen::Vector2d v = partner[i] >= 0 ? Eigen::Vector2d((raw[i] - pf.raw_points[static_cast<size_t>(partner[i])]) / dt)
-                                                : MotionFieldFlow(cam, field, raw[i]);
+      const Eigen::Vector2d v = partner[i] >= 0 ? partner_flow(i) : MotionFieldFlow(cam, field, raw[i]);
       f->points[i] = CompensateByFlow(cam, line_s, raw[i], v);
     }
     const Eigen::Vector3d w = -field.head<3>();  // rotating camera coordinates (rolling_shutter.h)
