@@ -58,6 +58,12 @@ void AddRunCommand(CLI::App& app) {
                "with --loops: keypoint (bag-of-words) loops only");
   cmd->add_flag("--bridge", [a](int64_t) { a->options.slam.bridge = true; },
                "lost 3 s in unmapped space: re-start tracking in the same map at the extrapolated pose (experimental)");
+  cmd->add_option("--bridge-after", a->options.slam.bridge_after_s,
+                  "with --bridge, seconds lost in unmapped space before tracking re-starts")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_flag("--no-bridge-marker-scale", [a](int64_t) { a->options.slam.bridge_marker_scale = false; },
+               "with --bridge, keep a two-view segment at the scale of the speed it was re-started with (ablation)");
   cmd->add_flag("--ambiguous-markers", [a](int64_t) { a->options.slam.ambiguous_marker_max_points = 50; },
                "where keyframes hold fewer than 50 map points (a blank wall), map a head-on, ambiguous marker on its "
                "better IPPE solution after two keyframes (experimental)");

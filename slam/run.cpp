@@ -390,6 +390,7 @@ void WriteOutputs(const RunOptions& opt, const FrameSource& source, const System
                       {"relocalisation_undone", r.relocalisation_undone},
                       {"frame_to_frame", r.frame_to_frame},
                       {"coasted", r.coasted},
+                      {"segment_start", r.segment_start},
                       {"backtracked", r.backtracked},
                       {"keypoints", r.keypoints},
                       {"markers", r.markers_detected},

@@ -254,6 +254,10 @@ struct System::Impl {
     }
   }
   int segment_start_kf = -1;                                // the latest re-started segment's first keyframe
+  // A segment re-started from two views (SlamOptions::bridge) takes its scale from the
+  // speed the camera had; the first marker its keyframes see with parallax gives the
+  // true one (FixSegmentScale). True until then, or until tracking is lost and resumes.
+  bool segment_unscaled = false;
   Eigen::Vector3d world_velocity = Eigen::Vector3d::Zero();  // camera centre, m/s, smoothed over tracked frames
 
   // Where the camera is guessed to be at `stamp` after a loss: the last tracked pose,
@@ -275,6 +279,7 @@ struct System::Impl {
     }
     if (best >= 0) {
       segment_start_kf = map.num_keyframes();
+      segment_unscaled = false;  // the marker's pose is metric
       CreateKeyFrame(f, index, stamp, BridgePose(stamp), std::vector<int>(f.size(), -1));
       map.keyframe(last_kf).segment_start = true;
       r->keyframe = true;
@@ -1426,6 +1431,7 @@ struct System::Impl {
       scale = world_velocity.norm() * (stamp - init_ref->stamp) / std::max(best_T.translation().norm(), 1e-9);
       T0 = BridgePose(init_ref->stamp);
       segment_start_kf = map.num_keyframes();
+      segment_unscaled = opt.bridge_marker_scale;
     } else {
       metric = false;
     }
@@ -1454,7 +1460,60 @@ struct System::Impl {
   // A map started from two views has an arbitrary scale: the first marker seen from two
   // keyframes with parallax fixes it (its corners triangulated against its known size).
   void FixScale(const MapMarker& mm) {
-    if (mm.observations.size() < 2) return;
+    const std::optional<double> s = MarkerScale(mm);
+    if (!s) return;
+    RescaleMap(*s);
+    metric = true;
+  }
+
+  // The same for a segment re-started from two views: its keyframes and the points they
+  // made scaled about its first keyframe's camera centre (where the bridge placed it).
+  void FixSegmentScale(const MapMarker& mm) {
+    for (const auto& o : mm.observations) {
+      if (o.keyframe < segment_start_kf) return;  // seen before the segment too: no measure of it
+    }
+    const std::optional<double> s = MarkerScale(mm);
+    if (!s) return;
+    segment_unscaled = false;
+    const Eigen::Vector3d c0 = map.keyframe(segment_start_kf).T_c_w.inverse().translation();
+    auto about = [&](const Eigen::Vector3d& X) -> Eigen::Vector3d { return c0 + *s * (X - c0); };
+    for (int k = segment_start_kf; k < map.num_keyframes(); ++k) {
+      Pose3 T_w_c = map.keyframe(k).T_c_w.inverse();
+      T_w_c.translation() = about(T_w_c.translation());
+      map.keyframe(k).T_c_w = T_w_c.inverse();
+    }
+    for (int p = 0; p < map.num_points(); ++p) {
+      MapPoint& mp = map.point(p);
+      if (mp.first_keyframe < segment_start_kf) continue;
+      mp.position = about(mp.position);
+      mp.min_distance *= *s;
+      mp.max_distance *= *s;
+    }
+    auto rescale_pose = [&](Pose3* T_c_w) {
+      Pose3 T_w_c = T_c_w->inverse();
+      T_w_c.translation() = about(T_w_c.translation());
+      *T_c_w = T_w_c.inverse();
+    };
+    rescale_pose(&last_T_c_w);
+    if (velocity) velocity->translation() *= *s;
+    world_velocity *= *s;
+    for (FrameResult& fr : results) {
+      if (fr.state != TrackState::kTracking || fr.reference_keyframe < segment_start_kf) continue;
+      fr.T_w_c.translation() = about(fr.T_w_c.translation());
+      fr.T_c_ref.translation() *= *s;
+    }
+    if (prev_frame) {
+      rescale_pose(&prev_frame->T_c_w);
+      for (auto& X : prev_frame->X_w) {
+        if (X) *X = about(*X);
+      }
+    }
+  }
+
+  // The scale factor that makes a marker's corners, triangulated from its first and last
+  // keyframe views, its known size; none without enough parallax.
+  std::optional<double> MarkerScale(const MapMarker& mm) const {
+    if (mm.observations.size() < 2) return std::nullopt;
     const auto& o1 = mm.observations.front();
     const auto& o2 = mm.observations.back();
     const KeyFrame& k1 = map.keyframe(o1.keyframe);
@@ -1465,15 +1524,16 @@ struct System::Impl {
     for (size_t c = 0; c < 4; ++c) {
       const Eigen::Vector3d b1 = cam.Bearing(m1.corners_undistorted[c]), b2 = cam.Bearing(m2.corners_undistorted[c]);
       const Eigen::Vector3d r1 = k1.T_c_w.linear().transpose() * b1, r2 = k2.T_c_w.linear().transpose() * b2;
-      if (r1.normalized().dot(r2.normalized()) > std::cos(opt.scale_min_parallax_deg * M_PI / 180.0)) return;  // not yet
-      if (!TriangulateDlt(k1.T_c_w, b1, k2.T_c_w, b2, &X[c])) return;
+      if (r1.normalized().dot(r2.normalized()) > std::cos(opt.scale_min_parallax_deg * M_PI / 180.0)) {
+        return std::nullopt;  // not yet
+      }
+      if (!TriangulateDlt(k1.T_c_w, b1, k2.T_c_w, b2, &X[c])) return std::nullopt;
     }
     double side = 0.0;
     for (size_t c = 0; c < 4; ++c) side += 0.25 * (X[c] - X[(c + 1) % 4]).norm();
     const double s = mm.size / side;
-    if (!std::isfinite(s) || s <= 0.0) return;
-    RescaleMap(s);
-    metric = true;
+    if (!std::isfinite(s) || s <= 0.0) return std::nullopt;
+    return s;
   }
 
   void RescaleMap(double s) {
@@ -1559,6 +1619,10 @@ struct System::Impl {
   void TryInitMarker(MapMarker* mm) {
     if (!metric) FixScale(*mm);
     if (!metric) return;
+    if (segment_unscaled) {
+      FixSegmentScale(*mm);
+      if (segment_unscaled) return;  // mapped once the segment has its scale
+    }
     // One unambiguous view is enough: take the largest.
     int best = -1;
     double best_side = 0.0;
@@ -1849,6 +1913,7 @@ struct System::Impl {
   // Drops the map; the frames tracked in it are reported lost (their world is gone).
   void Reset() {
     map = Map();
+    segment_unscaled = false;
     loaded_keyframes = 0;
     state = TrackState::kNotInitialised;
     velocity.reset();
@@ -2665,7 +2730,11 @@ const FrameResult& System::Track(int index, double stamp, FrameFeatures features
   if (s.opt.record_matches) s.RecordMatches(features, matches);
   if (continuous && r.markers_used > 0) s.aliased_places.clear();  // a marker tells the map's places apart again
   s.state = r.state = TrackState::kTracking;
-  if (!continuous) s.lost_since_kf = true;
+  if (!continuous) {
+    s.lost_since_kf = true;
+    // resumed anywhere in the map: the keyframes from here may not be the segment's
+    s.segment_unscaled = false;
+  }
   // A lost stretch breaks the motion model.
   if (continuous) {
     const double dt = stamp - s.last_tracked_stamp;

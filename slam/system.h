@@ -222,6 +222,10 @@ struct SlamOptions {
   double bridge_max_extrapolation_s = 2.0;
   double bridge_correction_m = 3.0;
   double bridge_correction_deg = 45.0;
+  // A segment re-started from two views gets its scale from the first marker its
+  // keyframes see with parallax (as the map's first two-view start does); its markers are
+  // mapped only then.
+  bool bridge_marker_scale = true;
   // Frame-to-frame tracking: when the map does not reach the view (a turn on the spot
   // sweeps walls not mapped yet, which one camera cannot triangulate without moving),
   // the previous frame's keypoints are matched into this frame, each at its map point

@@ -949,6 +949,18 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
   EXPECT_GE(s.loops, 1u);
 }
 
+// room_small in its own form (30 frames/s, 4 samples a pixel), rendered once into the
+// test cache; its folder.
+std::string RoomSmall() {
+  const std::string scene_path = mhslam::testing::SourcePath("scenes/room_small.yaml");
+  const std::string text = ReadFile(scene_path);
+  synth::RenderSequenceOptions ro;
+  ro.out_dir = mhslam::testing::TestCacheDir() + "/room_small";
+  ro.quiet = true;
+  synth::RenderSequence(synth::ParseScene(text, scene_path), text, ro);
+  return ro.out_dir;
+}
+
 // The office of room_small walked once round, in the scene's own form (30 frames/s, 4
 // samples a pixel): coming back to the start the camera sees the first markers again,
 // 35 px and ambiguous, after 6 m of drift. With loop closing the old part of the map is
@@ -957,19 +969,14 @@ TEST_F(SlamRun, CorridorMarkerLoopsAreFoundAtTheRevisits) {
 // is applied there, after the last corner, and nowhere else. Against the run without
 // loops the ATE falls from 2.7 % of the path to under 1 %.
 TEST_F(SlamRun, RoomRevisitClosesAPointVerifiedMarkerLoop) {
-  const std::string scene_path = mhslam::testing::SourcePath("scenes/room_small.yaml");
-  const std::string text = ReadFile(scene_path);
-  synth::RenderSequenceOptions ro;
-  ro.out_dir = mhslam::testing::TestCacheDir() + "/room_small";
-  ro.quiet = true;
-  synth::RenderSequence(synth::ParseScene(text, scene_path), text, ro);
-  const Trajectory gt = ReadTrajectory(ro.out_dir + "/groundtruth.txt");
+  const std::string room = RoomSmall();
+  const Trajectory gt = ReadTrajectory(room + "/groundtruth.txt");
   const auto run = [&](const std::string& name, bool loops) {
     RunOptions o;
     o.out_dir = tmp_->File(name);
     o.quiet = true;
     o.slam.loop_closing = loops;
-    auto source = OpenSequenceFolder(ro.out_dir);
+    auto source = OpenSequenceFolder(room);
     const RunSummary s = RunSlam(source.get(), o);
     const eval::AteResult ate = eval::ComputeAte(gt, ReadTrajectory(o.out_dir + "/trajectory.txt"), eval::AteOptions());
     return std::make_pair(s, ate.stats.rmse);
@@ -1239,6 +1246,119 @@ TEST_F(SlamRun, RelocalisesIntoTheSameMapAfterATwoSecondBlackout) {
   // in the same map: as accurate after the gap as before it (a new map, placed by
   // guess, would be off by the walk through the dark)
   EXPECT_LE(rmse_after, 1.5 * rmse_before + 0.01);
+}
+
+// One recording after another with a gap of black between: the first's frames up to
+// `until_s`, `dark_s` of black frames, then the second's from its start, the stamps
+// running on (the second's shifted by `offset()`), its markers covered over (painted
+// out, margin and all) for its first `hide_s`. Both from the same camera.
+class SpliceSource : public slam::FrameSource {
+ public:
+  SpliceSource(std::unique_ptr<FrameSource> first, std::unique_ptr<FrameSource> second, double until_s, double dark_s,
+               double hide_s)
+      : first_(std::move(first)), second_(std::move(second)), detector_(MarkerDetectorOptions{}, first_->calibration()),
+        until_(until_s), dark_(dark_s), hide_(hide_s) {}
+  size_t size() const override { return 0; }
+  bool Next(InputFrame* frame) override {
+    if (!in_second_) {
+      if (!first_->Next(frame)) return false;
+      if (!t0_) t0_ = frame->stamp;
+      const double t = frame->stamp - *t0_;
+      if (t < until_ + dark_) {
+        if (t >= until_) frame->grey = cv::Mat::zeros(frame->grey.size(), frame->grey.type());
+        return true;
+      }
+      in_second_ = true;
+    }
+    if (!second_->Next(frame)) return false;
+    if (!offset_) offset_ = *t0_ + until_ + dark_ - frame->stamp;
+    frame->stamp += *offset_;
+    if (frame->stamp - *t0_ < until_ + dark_ + hide_) {
+      for (const MarkerObservation& m : detector_.Detect(frame->grey)) {
+        Eigen::Vector2d c = Eigen::Vector2d::Zero();
+        for (const Eigen::Vector2d& p : m.corners_px) c += 0.25 * p;
+        std::vector<cv::Point> poly;
+        for (const Eigen::Vector2d& p : m.corners_px) {
+          const Eigen::Vector2d q = c + 1.8 * (p - c);  // the white margin too
+          poly.emplace_back(cvRound(q.x()), cvRound(q.y()));
+        }
+        cv::fillConvexPoly(frame->grey, poly, cv::Scalar(150));
+      }
+    }
+    return true;
+  }
+  const CameraCalibration& calibration() const override { return first_->calibration(); }
+  const std::optional<slam::RoomDictionary>& rooms() const override { return first_->rooms(); }
+  std::string name() const override { return "splice"; }
+  std::string kind() const override { return first_->kind(); }
+  std::string stopped() const override { return {}; }
+  double offset() const { return *offset_; }
+
+ private:
+  std::unique_ptr<FrameSource> first_, second_;
+  MarkerDetector detector_;
+  double until_, dark_, hide_;
+  bool in_second_ = false;
+  std::optional<double> t0_, offset_;
+};
+
+// A bridged segment (SlamOptions::bridge) takes its scale from its first marker seen
+// with parallax (SlamOptions::bridge_marker_scale). The map starts on the marker wall;
+// after 4 s of black the camera is in another place altogether (room_small's office),
+// which nothing in the map matches, and its markers are covered for the first 3 s:
+// tracking re-starts there from two views, scaled by the speed the camera had on the
+// wall, which is not the speed it walks the office at. The office's frames, aligned
+// alone on its ground truth, must come out at the true scale (their Sim(3) alignment's
+// scale within 10 %: 1.02 when this was written), and closer to it than without the
+// marker's scale (0.62).
+TEST_F(SlamRun, ABridgedSegmentTakesItsScaleFromAMarker) {
+  const std::string room = RoomSmall();
+  const Trajectory room_gt = ReadTrajectory(room + "/groundtruth.txt");
+  struct Outcome {
+    int segments = 0;
+    double scale = 0.0, rmse = 0.0;
+    size_t room_frames = 0;
+  };
+  const double until = 6.0, dark = 4.0, hide = 3.0;
+  auto run = [&](bool marker_scale, const std::string& name) {
+    SpliceSource source(OpenSequenceFolder(seq_), OpenSequenceFolder(room), until, dark, hide);
+    RunOptions o;
+    o.out_dir = tmp_->File(name);
+    o.quiet = true;
+    o.slam.bridge = true;
+    o.slam.bridge_marker_scale = marker_scale;
+    RunSlam(&source, o);
+    Outcome r;
+    const nlohmann::json stats = nlohmann::json::parse(ReadFile(o.out_dir + "/stats.json"));
+    for (const auto& f : stats["frames"]) r.segments += f["segment_start"].get<bool>() ? 1 : 0;
+    const Trajectory est = ReadTrajectory(o.out_dir + "/trajectory.txt");
+    Trajectory office;  // the office's frames, on the office's clock
+    for (size_t k = 0; k < est.size(); ++k) {
+      const double t = est.stamps[k] - source.offset();
+      if (t < room_gt.stamps.front()) continue;
+      office.stamps.push_back(t);
+      office.positions.push_back(est.positions[k]);
+      office.orientations.push_back(est.orientations[k]);
+    }
+    r.room_frames = office.size();
+    if (office.size() < 30) return r;
+    eval::AteOptions ao;
+    ao.alignment = eval::AlignmentMode::kSim3;
+    const eval::AteResult ate = eval::ComputeAte(room_gt, office, ao);
+    r.scale = ate.alignment.scale;
+    r.rmse = ate.stats.rmse;
+    return r;
+  };
+  const Outcome on = run(true, "bridge_marker_scale"), off = run(false, "bridge_speed_scale");
+  RecordProperty("room_frames", std::to_string(on.room_frames));
+  RecordProperty("scale_marker", std::to_string(on.scale));
+  RecordProperty("scale_speed", std::to_string(off.scale));
+  RecordProperty("sim3_rmse_marker", std::to_string(on.rmse));
+  RecordProperty("sim3_rmse_speed", std::to_string(off.rmse));
+  EXPECT_GE(on.segments, 1);
+  EXPECT_GE(on.room_frames, static_cast<size_t>(0.5 * room_gt.size()));
+  EXPECT_NEAR(on.scale, 1.0, 0.1);
+  EXPECT_LT(std::abs(std::log(on.scale)), std::abs(std::log(off.scale)));
 }
 
 // A look-alike place: after a second of black frames, the camera shows the wall it
