@@ -1477,11 +1477,12 @@ struct System::Impl {
     segment_unscaled = false;
     const Eigen::Vector3d c0 = map.keyframe(segment_start_kf).T_c_w.inverse().translation();
     auto about = [&](const Eigen::Vector3d& X) -> Eigen::Vector3d { return c0 + *s * (X - c0); };
-    for (int k = segment_start_kf; k < map.num_keyframes(); ++k) {
-      Pose3 T_w_c = map.keyframe(k).T_c_w.inverse();
+    auto rescale_pose = [&](Pose3* T_c_w) {
+      Pose3 T_w_c = T_c_w->inverse();
       T_w_c.translation() = about(T_w_c.translation());
-      map.keyframe(k).T_c_w = T_w_c.inverse();
-    }
+      *T_c_w = T_w_c.inverse();
+    };
+    for (int k = segment_start_kf; k < map.num_keyframes(); ++k) rescale_pose(&map.keyframe(k).T_c_w);
     for (int p = 0; p < map.num_points(); ++p) {
       MapPoint& mp = map.point(p);
       if (mp.first_keyframe < segment_start_kf) continue;
@@ -1489,11 +1490,6 @@ struct System::Impl {
       mp.min_distance *= *s;
       mp.max_distance *= *s;
     }
-    auto rescale_pose = [&](Pose3* T_c_w) {
-      Pose3 T_w_c = T_c_w->inverse();
-      T_w_c.translation() = about(T_w_c.translation());
-      *T_c_w = T_w_c.inverse();
-    };
     rescale_pose(&last_T_c_w);
     if (velocity) velocity->translation() *= *s;
     world_velocity *= *s;
